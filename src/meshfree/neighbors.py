@@ -1,0 +1,173 @@
+"""Neighbour search: a compiled cell list, linear in the number of particles.
+
+``find_neighbors(points, radius)`` returns, for every particle ``i``, the particles ``j``
+(``i`` itself included) with ``|x_j - x_i| < radius_i``: a gather search, as the basis
+builders evaluate ``W(x_i - x_j, h_i)`` with the smoothing length of the field point.
+The result is in compressed-row form, ordered deterministically (by cell, then by index).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from attrs import field, frozen
+
+__all__ = ["NeighborList", "find_neighbors"]
+
+# A grid with more cells than this many per particle is coarsened: empty cells cost memory and
+# time in the counting sort, and a coarser grid only adds distance checks.
+_MAX_CELLS_PER_PARTICLE = 8
+
+
+@frozen(kw_only=True)
+class NeighborList:
+    """Neighbours in compressed-row form: those of particle ``i`` are
+    ``indices[offsets[i]:offsets[i + 1]]``."""
+
+    offsets: np.ndarray = field(repr=lambda a: f"array(shape={a.shape})")
+    indices: np.ndarray = field(repr=lambda a: f"array(shape={a.shape})")
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Number of neighbours of each particle, itself included."""
+        return np.diff(self.offsets)
+
+    @property
+    def particle_count(self) -> int:
+        return self.offsets.size - 1
+
+    @property
+    def pair_count(self) -> int:
+        return self.indices.size
+
+    def owners(self) -> np.ndarray:
+        """The particle ``i`` of every stored pair ``(i, j)``."""
+        return np.repeat(np.arange(self.particle_count), self.counts)
+
+
+def find_neighbors(points, radius) -> NeighborList:
+    """All ``j`` with ``|x_j - x_i| < radius_i``, for points of shape (n, d), d in 1..3.
+
+    ``radius`` is a scalar or one value per particle.
+    """
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] not in (1, 2, 3) or points.shape[0] == 0:
+        raise ValueError(f"points must have shape (n, d) with n >= 1 and d in 1..3, got {points.shape}")
+    n, dim = points.shape
+    radius = np.broadcast_to(np.asarray(radius, dtype=np.float64), (n,)).copy()
+    if not np.all(np.isfinite(radius) & (radius > 0.0)):
+        bad = int(np.flatnonzero(~(np.isfinite(radius) & (radius > 0.0)))[0])
+        raise ValueError(f"search radius must be positive and finite; particle {bad} has {float(radius[bad])}")
+
+    lower = points.min(axis=0)
+    extent = points.max(axis=0) - lower
+    cell_size = float(radius.max())
+    while True:
+        cells_per_axis = np.floor(extent / cell_size).astype(np.int64) + 1
+        if np.prod(cells_per_axis.astype(np.float64)) <= _MAX_CELLS_PER_PARTICLE * n + 27:
+            break
+        cell_size *= 2.0
+    offsets, indices = _cell_list_search(points, radius, lower, cell_size, cells_per_axis)
+    return NeighborList(offsets=offsets, indices=indices)
+
+
+@numba.njit(cache=True)
+def _cell_of(point, lower, cell_size, cells_per_axis):
+    """Integer cell coordinates of a point, clipped into the grid."""
+    dim = point.size
+    coordinates = np.empty(dim, dtype=np.int64)
+    for axis in range(dim):
+        c = int((point[axis] - lower[axis]) / cell_size)
+        coordinates[axis] = min(max(c, 0), cells_per_axis[axis] - 1)
+    return coordinates
+
+
+@numba.njit(cache=True)
+def _linear_cell(coordinates, cells_per_axis):
+    key = 0
+    for axis in range(coordinates.size):
+        key = key * cells_per_axis[axis] + coordinates[axis]
+    return key
+
+
+@numba.njit(cache=True)
+def _stencil(dim):
+    """The 3**dim offsets (-1, 0, 1)**dim of a cell and its neighbour cells."""
+    count = 3**dim
+    offsets = np.empty((count, dim), dtype=np.int64)
+    for s in range(count):
+        rest = s
+        for axis in range(dim - 1, -1, -1):
+            offsets[s, axis] = rest % 3 - 1
+            rest //= 3
+    return offsets
+
+
+@numba.njit(cache=True, parallel=True)
+def _cell_list_search(points, radius, lower, cell_size, cells_per_axis):
+    n, dim = points.shape
+    cell_count = 1
+    for axis in range(dim):
+        cell_count *= cells_per_axis[axis]
+
+    # Counting sort of the particles by cell: O(n + cells).
+    particle_cell = np.empty(n, dtype=np.int64)
+    for i in numba.prange(n):
+        particle_cell[i] = _linear_cell(_cell_of(points[i], lower, cell_size, cells_per_axis), cells_per_axis)
+    cell_start = np.zeros(cell_count + 1, dtype=np.int64)
+    for i in range(n):
+        cell_start[particle_cell[i] + 1] += 1
+    for c in range(cell_count):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    sorted_particles = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = particle_cell[i]
+        sorted_particles[fill[c]] = i
+        fill[c] += 1
+
+    stencil = _stencil(dim)
+    counts = np.zeros(n, dtype=np.int64)
+    no_output = np.empty(0, dtype=np.int64)
+    for i in numba.prange(n):
+        counts[i] = _scan(i, points, radius, lower, cell_size, cells_per_axis, cell_start,
+                          sorted_particles, stencil, no_output, 0, False)
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        offsets[i + 1] = offsets[i] + counts[i]
+    indices = np.empty(offsets[n], dtype=np.int64)
+    for i in numba.prange(n):
+        _scan(i, points, radius, lower, cell_size, cells_per_axis, cell_start,
+              sorted_particles, stencil, indices, offsets[i], True)
+    return offsets, indices
+
+
+@numba.njit(cache=True)
+def _scan(i, points, radius, lower, cell_size, cells_per_axis, cell_start, sorted_particles,
+          stencil, indices, first_slot, write):
+    """Count (and, with ``write``, store from ``first_slot`` on) the neighbours of ``i``."""
+    dim = points.shape[1]
+    home = _cell_of(points[i], lower, cell_size, cells_per_axis)
+    radius_squared = radius[i] * radius[i]
+    found = 0
+    neighbour_cell = np.empty(dim, dtype=np.int64)
+    for s in range(stencil.shape[0]):
+        inside = True
+        for axis in range(dim):
+            neighbour_cell[axis] = home[axis] + stencil[s, axis]
+            if neighbour_cell[axis] < 0 or neighbour_cell[axis] >= cells_per_axis[axis]:
+                inside = False
+        if not inside:
+            continue
+        c = _linear_cell(neighbour_cell, cells_per_axis)
+        for slot in range(cell_start[c], cell_start[c + 1]):
+            j = sorted_particles[slot]
+            distance_squared = 0.0
+            for axis in range(dim):
+                delta = points[j, axis] - points[i, axis]
+                distance_squared += delta * delta
+            if distance_squared < radius_squared:
+                if write:
+                    indices[first_slot + found] = j
+                found += 1
+    return found

@@ -1,0 +1,23 @@
+"""Every example runs, on a small problem, with an assertion on what it shows."""
+
+from __future__ import annotations
+
+import runpy
+from pathlib import Path
+
+import numpy as np
+
+import meshfree as mf
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def test_free_surface_example_shows_msph_exact_and_sph_not(capsys):
+    example = runpy.run_path(str(EXAMPLES / "basis" / "derivatives_near_a_free_surface.py"))
+    points, volumes, h, builders = example["build"](kernel=mf.kernels.WendlandC4(), particles_per_side=12)
+    f = points[:, 0] * points[:, 1]
+    msph, _, sph = (b.operators(points, volumes, h) for b in builders)
+    assert np.abs(msph.hessian(f)[:, 0, 1] - 1.0).max() < 1e-8
+    assert np.abs(sph.value(f) - f).max() > 1e-2
+    example["main"](particles_per_side=10)
+    assert "MSPH  value" in capsys.readouterr().out

@@ -1,0 +1,54 @@
+"""The compiled cell list against brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from meshfree.neighbors import find_neighbors
+
+
+@settings(max_examples=60)
+@given(
+    dim=st.integers(1, 3),
+    n=st.integers(1, 300),
+    seed=st.integers(0, 2**32 - 1),
+    spread=st.floats(0.1, 50.0),
+    variable=st.booleans(),
+)
+def test_cell_list_matches_brute_force(dim, n, seed, spread, variable):
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0.0, spread, (n, dim))
+    radius = rng.uniform(0.5, 2.0, n) if variable else 1.3
+    found = find_neighbors(points, radius)
+    distance = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1)
+    expected = distance < np.broadcast_to(radius, (n,))[:, None]
+    assert found.offsets[0] == 0 and found.offsets[-1] == found.pair_count
+    for i in range(n):
+        row = found.indices[found.offsets[i]:found.offsets[i + 1]]
+        assert len(set(row.tolist())) == row.size, "no pair may be listed twice"
+        assert sorted(row.tolist()) == np.flatnonzero(expected[i]).tolist()
+
+
+def test_every_particle_is_its_own_neighbour_and_owners_line_up():
+    points = np.random.default_rng(1).uniform(0, 3, (50, 2))
+    found = find_neighbors(points, 0.7)
+    owners = found.owners()
+    assert np.all(np.isin(np.arange(50), found.indices[owners == found.indices]))
+    assert found.counts.sum() == found.pair_count
+
+
+def test_sparse_cloud_coarsens_the_grid_and_stays_correct():
+    """Two clusters far apart: a grid of search-radius cells would have 10**12 cells."""
+    rng = np.random.default_rng(2)
+    points = np.vstack([rng.uniform(0, 1, (20, 3)), rng.uniform(0, 1, (20, 3)) + 1e4])
+    found = find_neighbors(points, 0.5)
+    distance = np.linalg.norm(points[:, None] - points[None], axis=-1)
+    assert found.pair_count == int((distance < 0.5).sum())
+
+
+def test_bad_radius_names_the_particle():
+    with pytest.raises(ValueError, match="particle 2 has -1.0"):
+        find_neighbors(np.zeros((3, 2)), np.array([1.0, 1.0, -1.0]))
