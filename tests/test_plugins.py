@@ -35,6 +35,7 @@ def test_builtins_register_through_the_entry_points():
     for name in ("revised_gaussian", "cubic_spline", "quintic_spline", "wendland_c2", "wendland_c4"):
         assert kernels[name].distribution == "meshfree"
     assert set(plugins.available("basis")) >= {"msph", "cspm", "sph"}
+    assert plugins.registrations("material")["ideal_gas"].distribution == "meshfree"
 
 
 def test_the_example_plugin_is_installed_and_used_by_name():
@@ -75,5 +76,5 @@ def test_unknown_name_lists_what_is_installed(fake_entry_points):
 
 
 def test_unknown_kind_is_named():
-    with pytest.raises(ValueError, match=r"unknown component kind 'solver'; expected one of \['basis', 'kernel'\]"):
+    with pytest.raises(ValueError, match=r"unknown component kind 'solver'; expected one of \['basis', 'kernel', 'material'\]"):
         plugins.available("solver")

@@ -9,11 +9,48 @@ Batra & Zhang (2008), with the CSPM and SPH bases beside it.
 
 from importlib.metadata import PackageNotFoundError, version
 
-from . import basis, kernels, neighbors, plugins, verification
+from . import (
+    balance,
+    basis,
+    boundaries,
+    dissipation,
+    eos,
+    geometry,
+    integrators,
+    kernels,
+    materials,
+    neighbors,
+    particles,
+    plugins,
+    smoothers,
+    timestepping,
+    verification,
+)
+from .simulation import ConfigurationError, Simulation, SimulationUnstable
 
 try:
     __version__ = version("meshfree")
 except PackageNotFoundError:  # Running from a source tree that is not installed.
     __version__ = "0.0.0+unknown"
 
-__all__ = ["basis", "kernels", "neighbors", "plugins", "verification", "__version__"]
+__all__ = [
+    "balance",
+    "basis",
+    "boundaries",
+    "dissipation",
+    "eos",
+    "geometry",
+    "integrators",
+    "kernels",
+    "materials",
+    "neighbors",
+    "particles",
+    "plugins",
+    "smoothers",
+    "timestepping",
+    "verification",
+    "Simulation",
+    "ConfigurationError",
+    "SimulationUnstable",
+    "__version__",
+]

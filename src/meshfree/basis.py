@@ -49,6 +49,7 @@ __all__ = [
     "SPH",
     "Operators",
     "IllConditionedMomentMatrix",
+    "NonFiniteField",
     "UnsupportedDerivative",
     "DERIVATIVES",
 ]
@@ -59,6 +60,14 @@ DERIVATIVES = ("value", "gradient", "hessian")
 
 class UnsupportedDerivative(ValueError):
     """A derivative was asked of a builder or of operators that cannot give it."""
+
+
+class NonFiniteField(ValueError):
+    """A field handed to `Operators` holds NaN or infinity; ``particle`` is the first one."""
+
+    def __init__(self, particle: int, values):
+        self.particle = particle
+        super().__init__(f"field is not finite at particle {particle}: {values}")
 
 
 class IllConditionedMomentMatrix(ValueError):
@@ -141,7 +150,7 @@ class Operators:
             raise ValueError(f"field must have shape ({n},) or ({n}, k), got {fields.shape}")
         if not np.all(np.isfinite(fields)):
             bad = int(np.flatnonzero(~np.isfinite(fields.reshape(n, -1)).all(axis=1))[0])
-            raise ValueError(f"field is not finite at particle {bad}: {fields[bad].tolist()}")
+            raise NonFiniteField(bad, fields[bad].tolist())
         single = fields.ndim == 1
         columns = np.ascontiguousarray(fields.reshape(n, -1))
         weights = np.ascontiguousarray(self.weights[rows])
@@ -215,6 +224,7 @@ class BasisBuilder(abc.ABC):
         *,
         derivatives: Sequence[str] | None = None,
         neighbors: NeighborList | None = None,
+        support_only: int = 0,
     ) -> Operators:
         """Shape functions of the cloud for the requested derivatives.
 
@@ -227,6 +237,8 @@ class BasisBuilder(abc.ABC):
         derivatives : names among ``"value", "gradient", "hessian"``; default every one the
             builder gives. Only these are computed and stored.
         neighbors : a precomputed `NeighborList` with radius ``kernel.support * h_i``.
+        support_only : the last ``support_only`` points are neighbours only (mirror or ghost
+            particles): no shape functions are built at them and their rows stay zero.
         """
         points, volumes, h = _validated_cloud(points, volumes, smoothing_length)
         dim = points.shape[1]
@@ -245,8 +257,11 @@ class BasisBuilder(abc.ABC):
         rows = np.concatenate(
             [np.arange(_row_count(name, dim)) + _first_unknown(name, dim) for name in wanted]
         ).astype(np.int64)
-        weights = np.zeros((rows.size, neighbors.pair_count))
-        cloud = _Cloud(points, volumes, h, neighbors, w, dw_over_q, d2w, rows)
+        weights = np.zeros((rows.size, neighbors.pair_count)) if support_only else np.empty((rows.size, neighbors.pair_count))
+        if not 0 <= support_only < points.shape[0]:
+            raise ValueError(f"support_only must be in [0, {points.shape[0]}), got {support_only!r}")
+        targets = np.arange(points.shape[0] - support_only, dtype=np.int64)
+        cloud = _Cloud(points, volumes, h, neighbors, w, dw_over_q, d2w, rows, targets)
         extra = self._fill_weights(cloud, weights)
         return Operators(basis=self.name, dim=dim, derivatives=wanted, neighbors=neighbors, weights=weights, **extra)
 
@@ -287,6 +302,7 @@ class _Cloud:
     dw_over_q: np.ndarray
     d2w: np.ndarray
     rows: np.ndarray
+    targets: np.ndarray  # particles at which shape functions are built
 
 
 @frozen(kw_only=True)
@@ -297,7 +313,7 @@ class SPH(BasisBuilder):
     highest_derivative = 1
 
     def _fill_weights(self, cloud, weights):
-        _sph_fill(self.kernel, cloud, np.arange(cloud.points.shape[0]), weights)
+        _sph_fill(self.kernel, cloud, cloud.targets, weights)
         return {}
 
 
@@ -334,10 +350,9 @@ class _TaylorCorrected(BasisBuilder):
 
     def _fill_weights(self, cloud, weights):
         n = cloud.points.shape[0]
-        condition = np.empty(n)
-        everyone = np.arange(n, dtype=np.int64)
-        self._corrected_fill(cloud, self.highest_derivative, everyone, weights, condition)
-        bad = np.flatnonzero(~(condition <= self.max_condition))
+        condition = np.full(n, np.nan)
+        self._corrected_fill(cloud, self.highest_derivative, cloud.targets, weights, condition)
+        bad = cloud.targets[~(condition[cloud.targets] <= self.max_condition)]
         if bad.size == 0:
             return {"condition": condition}
         if self.fallback is None:

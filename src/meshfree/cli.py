@@ -3,6 +3,7 @@
 - ``meshfree info``: version and every registered component, by kind, with its package.
 - ``meshfree demo``: the basis functions at work: observed convergence orders of MSPH, CSPM
   and SPH on a smooth field, and the cost of building them on the paper's rod lattice.
+- ``meshfree noh``: the cylindrical Noh problem against its exact solution.
 """
 
 from __future__ import annotations
@@ -80,6 +81,8 @@ def _plot_convergence(studies, output: Path) -> Path:
                     "o-",
                     label=f"{study.basis} (order {study.observed_order[derivative]:.2f})",
                 )
+        axis.set_xticks(studies[0].resolutions, [str(n) for n in studies[0].resolutions])
+        axis.minorticks_off()
         axis.set_title(derivative)
         axis.set_xlabel("particles per unit length n")
         axis.grid(True, which="both", alpha=0.3)
@@ -90,6 +93,54 @@ def _plot_convergence(studies, output: Path) -> Path:
     figure.savefig(path, dpi=120)
     plt.close(figure)
     return path
+
+
+def _noh(arguments) -> int:
+    import json
+
+    from .dissipation import MonaghanViscosity
+    from .problems import noh
+    from .simulation import SimulationUnstable
+
+    output = Path(arguments.output)
+    output.mkdir(parents=True, exist_ok=True)
+    simulation = noh.build(
+        particles=arguments.particles,
+        basis=arguments.basis,
+        a_cs=arguments.a_cs,
+        artificial_viscosity=MonaghanViscosity() if arguments.artificial_viscosity else None,
+        mirror=arguments.mirror,
+        compression_number=arguments.compression_number,
+        failure_directory=output,
+    )
+    start = time.perf_counter()
+    try:
+        simulation.run(arguments.end_time, progress=not arguments.quiet)
+    except SimulationUnstable as error:
+        summary = {
+            "status": "unstable",
+            "message": str(error),
+            "step": error.step,
+            "time": error.time,
+            "particle": error.particle,
+            "particles": arguments.particles,
+            "wall_seconds": time.perf_counter() - start,
+            "last_good_state": str(error.saved_to),
+        }
+        (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        print(f"Noh run stopped: {error}", file=sys.stderr)
+        return 1
+    summary = {"status": "finished", **noh.analyse(simulation, time.perf_counter() - start)}
+    paths = noh.write_outputs(simulation, summary, output)
+    print(f"Noh, {summary['basis']}, {summary['particles']} particles, t = {summary['time']:.3g}, {summary['steps']} steps, {summary['wall_seconds']:.1f} s")
+    print(f"  shock radius {summary['shock_radius']:.4f} (exact {summary['exact_shock_radius']:.4f}); "
+          f"mean density over 0.08 < R < 0.17: {summary['plateau_mean_density']:.3f} (exact 16)")
+    print("  L1 errors over 0.05 < R < 0.35: " + ", ".join(
+        f"{name} {summary['l1_' + name]:.4f}" for name in ("density", "pressure", "radial_velocity", "specific_energy")))
+    print(f"  total energy {summary['total_energy_start']:.6f} -> {summary['total_energy_end']:.6f} "
+          f"({100 * summary['total_energy_relative_change']:+.3f} %); mass {summary['mass_start']:.12f} -> {summary['mass_end']:.12f}")
+    print("  wrote " + ", ".join(str(p) for p in paths))
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -104,6 +155,18 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--repeats", type=int, default=10, help="timing repeats (the best is shown)")
     demo.add_argument("--output", default=None, metavar="DIR", help="write convergence.png here")
     demo.set_defaults(run=_demo)
+    noh = commands.add_parser("noh", help="the cylindrical Noh problem against its exact solution")
+    noh.add_argument("--particles", type=int, default=800, metavar="N")
+    noh.add_argument("--end-time", type=float, default=0.6, metavar="T")
+    noh.add_argument("--basis", choices=("msph", "cspm", "sph"), default="msph")
+    noh.add_argument("--a-cs", type=float, default=0.3, metavar="A", help="conservative smoothing coefficient")
+    noh.add_argument("--artificial-viscosity", action="store_true", help="add Monaghan viscosity (off in the paper)")
+    noh.add_argument("--mirror", action="store_true", help="mirror particles across the axis (off in the paper)")
+    noh.add_argument("--compression-number", type=float, default=None, metavar="C",
+                     help="also limit dt to C / max|div U| (off in the paper)")
+    noh.add_argument("--output", default="output/noh", metavar="DIR")
+    noh.add_argument("--quiet", action="store_true", help="no progress bar")
+    noh.set_defaults(run=_noh)
     return parser
 
 

@@ -56,11 +56,14 @@ class Kernel(abc.ABC):
     3. ``shape_dq2(q)``: ``d2w/dq2``.
 
     A subclass may set ``closed_form_normalisation = {dim: sigma_d}``; for any dimension it
-    leaves out, ``sigma_d`` is found by quadrature of ``w`` over the support.
+    leaves out, ``sigma_d`` is found by quadrature of ``w`` over the support. ``dimensions``
+    lists where the kernel may be used (default 1, 2 and 3).
     """
 
     support: ClassVar[float]
     closed_form_normalisation: ClassVar[dict[int, float]] = {}
+    #: Dimensions in which the kernel is valid (positive definite); a subclass may narrow it.
+    dimensions: ClassVar[tuple[int, ...]] = SUPPORTED_DIMENSIONS
 
     @staticmethod
     @abc.abstractmethod
@@ -83,7 +86,10 @@ class Kernel(abc.ABC):
 
     def normalisation(self, dim: int) -> float:
         """sigma_d such that the integral of W over d-dimensional space is one."""
-        return _normalisation(type(self), _check_dim(dim))
+        dim = _check_dim(dim)
+        if dim not in self.dimensions:
+            raise ValueError(f"{self.name} is valid in dimensions {self.dimensions}, not in {dim}-D")
+        return _normalisation(type(self), dim)
 
     def profiles(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Compiled ``(w, dw/dq, d2w/dq2)`` at every entry of ``q`` (no normalisation)."""

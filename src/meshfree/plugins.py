@@ -1,6 +1,7 @@
 """Component discovery through entry points, for built-ins and plugins alike.
 
-Each kind of component has one entry-point group (``meshfree.kernels``, ``meshfree.basis``)
+Each kind of component has one entry-point group (``meshfree.kernels``, ``meshfree.basis``,
+``meshfree.materials``)
 and one abstract base. meshfree registers its own components through the same groups, so
 the plugin path runs every time. A plugin that fails to load, is registered twice or is not
 a concrete subclass of the base gives a `RuntimeWarning` and is skipped: one broken plugin
@@ -29,6 +30,7 @@ __all__ = ["GROUPS", "Registration", "available", "registrations", "lookup", "re
 GROUPS: dict[str, tuple[str, str]] = {
     "kernel": ("meshfree.kernels", "meshfree.kernels:Kernel"),
     "basis": ("meshfree.basis", "meshfree.basis:BasisBuilder"),
+    "material": ("meshfree.materials", "meshfree.materials:Material"),
 }
 
 

@@ -21,3 +21,12 @@ def test_free_surface_example_shows_msph_exact_and_sph_not(capsys):
     assert np.abs(sph.value(f) - f).max() > 1e-2
     example["main"](particles_per_side=10)
     assert "MSPH  value" in capsys.readouterr().out
+
+
+def test_noh_example_composes_and_takes_steps():
+    example = runpy.run_path(str(EXAMPLES / "gas" / "noh_cylindrical.py"))
+    simulation = example["build"](particles=60, kernel=mf.kernels.WendlandC4())
+    simulation.run(1.0, max_steps=2, progress=False)
+    assert simulation.state.step == 2
+    assert "deviatoric_stress" not in simulation.state and "temperature" not in simulation.state
+    assert np.all(simulation.state.density >= 1.0)  # the gas only compresses at first

@@ -1,0 +1,109 @@
+"""The balance laws of mass, momentum and energy, written once for every geometry and every
+material (Batra & Zhang 2008, eqs. 3.1-3.4 and 4.1-4.3).
+
+With ``sigma = -P I + S`` and every spatial derivative from the basis builder:
+
+    d rho/dt = -rho div U                                   (3.1, 4.1)
+    rho dU/dt = div sigma                                   (3.2-3.3, 4.2)
+    rho de/dt = sigma : D = -P div U + S : D                (3.4, 4.3)
+
+``div U`` carries the geometry's curvature terms and their limits on the axis (see
+`meshfree.geometry`). For an isotropic stress the hoop terms of ``div sigma`` cancel, so a gas
+(no deviatoric stress) has ``rho dU/dt = -grad P`` in every geometry.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from attrs import field, frozen, validators
+
+from .dissipation import ArtificialHeatConduction, MonaghanViscosity
+from .geometry import Geometry
+from .materials import Kinematics
+
+__all__ = ["BalanceLaws"]
+
+
+@frozen(kw_only=True)
+class BalanceLaws:
+    """Mass, momentum and (with ``energy=True``) energy balance.
+
+    ``artificial_viscosity`` and ``heat_conduction`` are optional dissipation terms, off by
+    default (the paper's configuration).
+    """
+
+    energy: bool = True
+    artificial_viscosity: MonaghanViscosity | None = field(
+        default=None, validator=validators.optional(validators.instance_of(MonaghanViscosity))
+    )
+    heat_conduction: ArtificialHeatConduction | None = field(
+        default=None, validator=validators.optional(validators.instance_of(ArtificialHeatConduction))
+    )
+
+    @heat_conduction.validator
+    def _conduction_needs_energy(self, attribute, value):
+        if value is not None and not self.energy:
+            raise ValueError("heat_conduction conducts specific energy; it needs energy=True")
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+    @property
+    def reads(self) -> frozenset[str]:
+        names = {"position", "velocity", "mass", "density", "pressure", "smoothing_length"}
+        if self.energy:
+            names.add("specific_energy")
+        if self.artificial_viscosity is not None:
+            names.add("sound_speed")
+        return frozenset(names)
+
+    @property
+    def writes(self) -> frozenset[str]:
+        """Fields computed afresh each step from the others."""
+        return frozenset({"acceleration"})
+
+    @property
+    def evolves(self) -> frozenset[str]:
+        """Fields advanced in time, which therefore need initial values."""
+        names = {"position", "velocity", "density"}
+        if self.energy:
+            names.add("specific_energy")
+        return frozenset(names)
+
+    def kinematics(self, state, derivatives, geometry: Geometry, on_axis) -> Kinematics:
+        velocity_gradient = derivatives.vector_gradient(state.velocity)
+        divergence = geometry.divergence(state.velocity, velocity_gradient, state.position, on_axis)
+        return Kinematics(velocity_gradient=velocity_gradient, divergence=divergence, on_axis=on_axis)
+
+    def viscous_pressure(self, state, kinematics: Kinematics) -> np.ndarray | float:
+        if self.artificial_viscosity is None:
+            return 0.0
+        return self.artificial_viscosity.pressure(
+            state.density, state.sound_speed, state.smoothing_length, kinematics.divergence
+        )
+
+    def first_order_rates(self, state, derivatives, geometry, kinematics: Kinematics, viscous_pressure) -> dict:
+        """d rho/dt (eq. 3.1) and, with energy, de/dt (eq. 3.4) from the current velocity."""
+        rates = {"density": -state.density * kinematics.divergence}
+        if self.energy:
+            energy_rate = -(state.pressure + viscous_pressure) / state.density * kinematics.divergence
+            if self.heat_conduction is not None:
+                energy_rate = energy_rate + self._conduction(state, derivatives, geometry, kinematics)
+            rates["specific_energy"] = energy_rate
+        return rates
+
+    def _conduction(self, state, derivatives, geometry, kinematics):
+        both = derivatives.gradient(np.column_stack([state.specific_energy, state.pressure]))
+        energy_gradient, pressure_gradient = both[:, :, 0], both[:, :, 1]
+        kappa = self.heat_conduction.conductivity(
+            state.density, state.smoothing_length, np.linalg.norm(pressure_gradient, axis=1)
+        )
+        flux = kappa[:, None] * energy_gradient
+        flux_gradient = derivatives.vector_gradient(flux)
+        return geometry.divergence(flux, flux_gradient, state.position, kinematics.on_axis) / state.density
+
+    def acceleration(self, state, derivatives, viscous_pressure) -> np.ndarray:
+        """dU/dt = div sigma / rho (eqs. 3.2-3.3); for an isotropic stress -grad(P + q) / rho."""
+        total_pressure = state.pressure + viscous_pressure
+        return -derivatives.gradient(total_pressure) / state.density[:, None]

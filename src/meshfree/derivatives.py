@@ -1,0 +1,97 @@
+"""Derivatives of particle fields, as the physics components ask for them.
+
+`Derivatives` wraps the basis `Operators` of one step. It knows whether a field is a scalar
+or a vector, which matters when the cloud is extended by mirror particles across a symmetry
+axis (`mirrored_cloud`): a mirror carries its source's scalars unchanged and its source's
+vectors with the radial component reversed (``U_R`` is odd in R, everything else even).
+Components never see the mirror particles; they get arrays over the real particles only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from attrs import frozen
+
+from .basis import SPH, BasisBuilder, Operators
+
+__all__ = ["MirroredCloud", "mirrored_cloud", "Derivatives"]
+
+
+@frozen(kw_only=True)
+class MirroredCloud:
+    """Real particles followed by mirror images across ``R = 0`` of those within ``reach``."""
+
+    points: np.ndarray
+    volumes: np.ndarray
+    smoothing_length: np.ndarray
+    real_count: int
+    sources: np.ndarray  # real particle of each mirror particle
+    radial_axis: int | None
+
+    def scalars(self, values: np.ndarray) -> np.ndarray:
+        return np.concatenate([values, values[self.sources]]) if self.sources.size else values
+
+    def vectors(self, values: np.ndarray) -> np.ndarray:
+        if not self.sources.size:
+            return values
+        images = values[self.sources].copy()
+        images[:, self.radial_axis] *= -1.0
+        return np.concatenate([values, images])
+
+
+def mirrored_cloud(points, volumes, smoothing_length, *, radial_axis, reach, on_axis) -> MirroredCloud:
+    """Mirror the particles with ``0 < R < reach_i`` to ``-R`` (none if ``radial_axis`` is None).
+    Particles on the axis are their own images and are not duplicated."""
+    if radial_axis is None:
+        sources = np.empty(0, dtype=np.int64)
+    else:
+        sources = np.flatnonzero((points[:, radial_axis] < reach) & ~on_axis)
+    images = points[sources].copy()
+    if sources.size:
+        images[:, radial_axis] *= -1.0
+    return MirroredCloud(
+        points=np.concatenate([points, images]),
+        volumes=np.concatenate([volumes, volumes[sources]]),
+        smoothing_length=np.concatenate([smoothing_length, smoothing_length[sources]]),
+        real_count=points.shape[0],
+        sources=sources,
+        radial_axis=radial_axis,
+    )
+
+
+class Derivatives:
+    """Gradients and kernel averages of real-particle fields for one step."""
+
+    def __init__(self, builder: BasisBuilder, cloud: MirroredCloud):
+        self.builder = builder
+        self.cloud = cloud
+        self.operators: Operators = builder.operators(
+            cloud.points, cloud.volumes, cloud.smoothing_length, derivatives=("gradient",),
+            support_only=cloud.sources.size,
+        )
+        self._shepard: Operators | None = None
+
+    def _real(self, values):
+        return values[: self.cloud.real_count]
+
+    def gradient(self, scalars: np.ndarray) -> np.ndarray:
+        """Gradient of one scalar field (n,) -> (n, d), or of k stacked scalars (n, k) -> (n, d, k)."""
+        return self._real(self.operators.gradient(self.cloud.scalars(scalars)))
+
+    def vector_gradient(self, vectors: np.ndarray) -> np.ndarray:
+        """L[i, a, b] = d v_a / d x_b of a vector field (n, d)."""
+        gradient = self.operators.gradient(self.cloud.vectors(vectors))  # (N, b, a)
+        return np.swapaxes(self._real(gradient), 1, 2)
+
+    def shepard_average(self, values: np.ndarray, *, vector: bool = False) -> np.ndarray:
+        """sum_j f_j W_ij V_j / sum_j W_ij V_j (the average of eq. 3.23), over (n,) or (n, k)."""
+        if self._shepard is None:
+            self._shepard = SPH(kernel=self.builder.kernel).operators(
+                self.cloud.points, self.cloud.volumes, self.cloud.smoothing_length,
+                derivatives=("value",), neighbors=self.operators.neighbors, support_only=self.cloud.sources.size,
+            )
+        extended = self.cloud.vectors(values) if vector else self.cloud.scalars(values)
+        n_all = extended.shape[0]
+        stacked = np.column_stack([extended.reshape(n_all, -1), np.ones(n_all)])
+        sums = self._real(self._shepard.value(stacked))
+        return (sums[:, :-1] / sums[:, -1:]).reshape(values.shape)

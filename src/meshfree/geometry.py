@@ -1,0 +1,186 @@
+"""Coordinate geometries: the volume weights of particles and the curvature terms of the
+balance laws.
+
+- `Planar(dim)`: Cartesian coordinates in 1, 2 or 3 dimensions.
+- `Axisymmetric()`: the meridional plane (R, Z) of a body of revolution without swirl
+  (Batra & Zhang 2008, section 3).
+- `CylindricalRadial()`: one coordinate R, cylindrical symmetry (the Noh problem, eqs. 4.1-4.3).
+- `SphericalRadial()`: one coordinate r, spherical symmetry.
+
+Volumes are per unit length in `CylindricalRadial` and per radian-free full revolution in the
+others (a ring of radius R in `Axisymmetric` has volume ``2 pi R A``).
+
+**Particles on the axis.** A ring volume ``2 pi R A`` vanishes at ``R = 0``. The tributary
+volumes used here give each lattice particle the volume of the annulus (or shell) between
+the midpoints to its neighbours (implementer-notes 3.11): ``pi [min(R + D/2, R_o)**2 -
+max(R - D/2, 0)**2]`` per unit length, so the axis particle is a disc of radius ``D/2`` and the
+outermost particle's annulus ends at the outer surface. These volumes sum exactly to the
+volume of the body, so the masses ``m = rho_0 V`` conserve the body's mass exactly.
+
+**Curvature terms at the axis** (L'Hospital, paper after eq. 3.4): with ``U_R = 0`` on the
+axis, ``U_R / R -> dU_R/dR``.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+
+import numpy as np
+from attrs import field, frozen, validators
+
+__all__ = ["Geometry", "Planar", "Axisymmetric", "CylindricalRadial", "SphericalRadial", "tributary_widths"]
+
+
+def tributary_widths(coordinates: np.ndarray, spacing: float, lower: float, upper: float) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper edges of each lattice particle's cell along one axis: the midpoints
+    ``x -+ D/2`` clipped to ``[lower, upper]``, so that the cells tile the interval."""
+    return np.maximum(coordinates - 0.5 * spacing, lower), np.minimum(coordinates + 0.5 * spacing, upper)
+
+
+@frozen
+class Geometry(abc.ABC):
+    """Coordinates of the computational space.
+
+    Subclasses give:
+
+    1. ``dim``: the number of coordinates;
+    2. ``lattice_volumes(points, spacing, lower, upper)``: tributary volumes of a uniform
+       lattice filling the box ``[lower, upper]`` (summing exactly to the body's volume);
+       ``spacing`` is one value or one per axis;
+    3. ``divergence(vector, gradient, points, on_axis)``: ``div u`` with its curvature terms
+       and their limits on the axis;
+    4. ``radial_axis``: the index of the radial coordinate, or None for planar geometries.
+    """
+
+    radial_axis: int | None = None
+
+    @property
+    @abc.abstractmethod
+    def dim(self) -> int:
+        """Number of coordinates."""
+
+    @abc.abstractmethod
+    def lattice_volumes(self, points, spacing, lower, upper) -> np.ndarray:
+        """Tributary volumes of lattice particles in the box [lower, upper]."""
+
+    @abc.abstractmethod
+    def _curvature_divergence(self, vector, gradient, radius, on_axis) -> np.ndarray:
+        """The curvature part of div u (zero for planar geometry)."""
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+    def on_axis(self, points, smoothing_length) -> np.ndarray:
+        """Particles on the symmetry axis (radius below 1e-6 h); none in planar geometry."""
+        if self.radial_axis is None:
+            return np.zeros(points.shape[0], dtype=bool)
+        return np.abs(points[:, self.radial_axis]) < 1e-6 * smoothing_length
+
+    def divergence(self, vector, gradient, points, on_axis) -> np.ndarray:
+        """div u from the basis gradient ``gradient[i, a, b] = d u_a / d x_b``."""
+        trace = np.trace(gradient, axis1=1, axis2=2)
+        return trace + self._curvature_divergence(vector, gradient, points[:, self.radial_axis] if self.radial_axis is not None else None, on_axis)
+
+    def check_points(self, points) -> None:
+        if points.ndim != 2 or points.shape[1] != self.dim:
+            raise ValueError(f"{self.name} is {self.dim}-D; positions have shape {points.shape}, expected (n, {self.dim})")
+        if self.radial_axis is not None and np.any(points[:, self.radial_axis] < 0.0):
+            bad = int(np.flatnonzero(points[:, self.radial_axis] < 0.0)[0])
+            raise ValueError(f"{self.name} needs radius >= 0; particle {bad} is at {points[bad].tolist()}")
+
+
+def _hoop_ratio(vector_radial, radius, gradient_radial, on_axis):
+    """U_R / R, replaced by dU_R/dR on the axis (L'Hospital with U_R = 0 there)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(on_axis, gradient_radial, vector_radial / np.where(on_axis, 1.0, radius))
+    return ratio
+
+
+@frozen
+class Planar(Geometry):
+    """Cartesian coordinates in ``dimension`` = 1, 2 or 3 dimensions."""
+
+    dimension: int = field(default=2, validator=validators.in_((1, 2, 3)))
+
+    @property
+    def dim(self):
+        return self.dimension
+
+    def lattice_volumes(self, points, spacing, lower, upper):
+        spacing = np.broadcast_to(np.asarray(spacing, dtype=float), (self.dim,))
+        volume = np.ones(points.shape[0])
+        for axis in range(self.dim):
+            low, high = tributary_widths(points[:, axis], spacing[axis], lower[axis], upper[axis])
+            volume *= high - low
+        return volume
+
+    def _curvature_divergence(self, vector, gradient, radius, on_axis):
+        return 0.0
+
+
+@frozen
+class CylindricalRadial(Geometry):
+    """One radial coordinate R with cylindrical symmetry; volumes per unit length.
+
+    div u = du/dR + u/R, and 2 du/dR on the axis.
+    """
+
+    radial_axis: int | None = field(default=0, init=False)
+
+    @property
+    def dim(self):
+        return 1
+
+    def lattice_volumes(self, points, spacing, lower, upper):
+        low, high = tributary_widths(points[:, 0], spacing, max(lower[0], 0.0), upper[0])
+        return math.pi * (high**2 - low**2)
+
+    def _curvature_divergence(self, vector, gradient, radius, on_axis):
+        return _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+
+
+@frozen
+class SphericalRadial(Geometry):
+    """One radial coordinate r with spherical symmetry.
+
+    div u = du/dr + 2 u/r, and 3 du/dr at the centre.
+    """
+
+    radial_axis: int | None = field(default=0, init=False)
+
+    @property
+    def dim(self):
+        return 1
+
+    def lattice_volumes(self, points, spacing, lower, upper):
+        low, high = tributary_widths(points[:, 0], spacing, max(lower[0], 0.0), upper[0])
+        return 4.0 / 3.0 * math.pi * (high**3 - low**3)
+
+    def _curvature_divergence(self, vector, gradient, radius, on_axis):
+        return 2.0 * _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+
+
+@frozen
+class Axisymmetric(Geometry):
+    """The meridional plane (R, Z) of a body of revolution, no swirl (paper section 3).
+
+    Ring volumes ``2 pi R A`` with the tributary treatment of the axis; div U = dU_R/dR +
+    U_R/R + dU_Z/dZ, with U_R/R -> dU_R/dR on the axis (paper, after eq. 3.4).
+    """
+
+    radial_axis: int | None = field(default=0, init=False)
+
+    @property
+    def dim(self):
+        return 2
+
+    def lattice_volumes(self, points, spacing, lower, upper):
+        spacing = np.broadcast_to(np.asarray(spacing, dtype=float), (2,))
+        r_low, r_high = tributary_widths(points[:, 0], spacing[0], max(lower[0], 0.0), upper[0])
+        z_low, z_high = tributary_widths(points[:, 1], spacing[1], lower[1], upper[1])
+        return math.pi * (r_high**2 - r_low**2) * (z_high - z_low)
+
+    def _curvature_divergence(self, vector, gradient, radius, on_axis):
+        return _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)

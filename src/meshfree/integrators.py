@@ -1,0 +1,88 @@
+"""Time integrators.
+
+An `Integrator` advances the state by one step through a small system interface that the
+`Simulation` provides (numbered as called by the central-difference scheme):
+
+1. ``constrain_velocity(state)``: the boundaries' essential velocity conditions;
+2. ``prepare(state)``: rebuild the basis operators at the current positions;
+3. ``first_order_rates(state)``: rates of the fields integrated to first order (density,
+   specific energy), from the current velocity;
+4. ``update_material(state, dt)``: the constitutive update at the end of the step;
+5. ``acceleration(state)``: dU/dt at the end of the step.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+from attrs import define, field
+
+__all__ = ["Integrator", "CentralDifference"]
+
+
+@define(kw_only=True)
+class Integrator(abc.ABC):
+    """Advance a state in place. Subclasses implement ``_advance``; ``step`` keeps count."""
+
+    steps: int = field(default=0, init=False)
+    last_dt: float | None = field(default=None, init=False)
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+    def reset(self) -> None:
+        self.steps, self.last_dt = 0, None
+
+    def step(self, state, system, dt: float) -> None:
+        if not dt > 0.0:
+            raise ValueError(f"dt must be positive, got {dt!r}")
+        self._advance(state, system, dt)
+        state.time += dt
+        state.step += 1
+        self.steps += 1
+        self.last_dt = dt
+
+    def synchronised_velocity(self, state):
+        """The velocity at the same time as the positions (for output and energy accounts)."""
+        return state.velocity
+
+    @abc.abstractmethod
+    def _advance(self, state, system, dt: float) -> None: ...
+
+
+@define(kw_only=True)
+class CentralDifference(Integrator):
+    """The central-difference (leapfrog) method of the paper (Batra & Zhang 2008, section 3;
+    implementer-notes 3.8): velocities at half steps, everything else at whole steps.
+
+        U^{n+1/2} = U^{n-1/2} + (dt^{n-1/2} + dt^{n+1/2}) / 2 a^n   (dt^{-1/2} = 0 at start)
+        x^{n+1}   = x^n + dt^{n+1/2} U^{n+1/2}
+        rho^{n+1} = rho^n exp(-dt^{n+1/2} div U^{n+1/2})   (exact for the continuity equation
+                    with div U held over the step; keeps rho > 0)
+        e^{n+1}   = e^n + dt^{n+1/2} de/dt(U^{n+1/2}, x^{n+1})
+        then the material update and a^{n+1} at x^{n+1}.
+    """
+
+    def _advance(self, state, system, dt):
+        kick = 0.5 * dt if self.last_dt is None else 0.5 * (self.last_dt + dt)
+        state.velocity[...] += kick * state.acceleration
+        system.constrain_velocity(state)
+        state.position[...] += dt * state.velocity
+        system.prepare(state)
+        for name, rate in system.first_order_rates(state).items():
+            if name == "density":
+                # rho' = -rho div U integrated exactly over the step for the midpoint div U:
+                # the same order as the explicit update, and the density stays positive.
+                state.density[...] *= np.exp(dt * rate / state.density)
+            else:
+                state.arrays[name][...] += dt * rate
+        system.update_material(state, dt)
+        state.acceleration[...] = system.acceleration(state)
+
+    def synchronised_velocity(self, state):
+        # U^{n+1} = U^{n+1/2} + dt/2 a^{n+1}
+        if self.last_dt is None:
+            return state.velocity
+        return state.velocity + 0.5 * self.last_dt * state.acceleration

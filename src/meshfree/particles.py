@@ -1,0 +1,128 @@
+"""Per-particle state: named arrays, holding only the fields a scene needs.
+
+Every field has a spelled-out name and a kind that fixes its shape per particle: a
+``scalar`` is ``(n,)``, a ``vector`` is ``(n, dim)``. Components declare the fields they read
+and write; `Simulation` allocates exactly their union (`ParticleState.allocate`). A
+component that needs a field of its own registers its kind with `register_field`.
+
+Examples
+--------
+>>> import numpy as np
+>>> from meshfree.particles import ParticleState
+>>> state = ParticleState.allocate({"position", "density"}, particle_count=3, dim=2)
+>>> state.position.shape, state.density.shape
+((3, 2), (3,))
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Mapping
+
+import numpy as np
+from attrs import define, field
+
+__all__ = ["FIELD_KINDS", "register_field", "field_shape", "ParticleState"]
+
+#: name -> kind ("scalar", "vector", or an int k for k components per particle)
+FIELD_KINDS: dict[str, str | int] = {
+    "position": "vector",  # x [m]; (R, Z) in axisymmetric geometry
+    "velocity": "vector",  # U [m/s], at half steps under the central-difference integrator
+    "acceleration": "vector",  # dU/dt [m/s^2]
+    "mass": "scalar",  # m [kg]; a ring (or shell) mass in axisymmetric and radial geometries
+    "density": "scalar",  # rho [kg/m^3]
+    "pressure": "scalar",  # P [Pa]
+    "sound_speed": "scalar",  # c [m/s]
+    "specific_energy": "scalar",  # e [J/kg]
+    "smoothing_length": "scalar",  # h [m]
+}
+
+
+def register_field(name: str, kind: str | int) -> None:
+    """Declare a new per-particle field (for a component that brings its own)."""
+    if not (kind in ("scalar", "vector") or (isinstance(kind, int) and kind > 0)):
+        raise ValueError(f"field kind must be 'scalar', 'vector' or a positive int, got {kind!r}")
+    known = FIELD_KINDS.get(name)
+    if known is not None and known != kind:
+        raise ValueError(f"field {name!r} is already registered as {known!r}, not {kind!r}")
+    FIELD_KINDS[name] = kind
+
+
+def field_shape(name: str, particle_count: int, dim: int) -> tuple[int, ...]:
+    kind = FIELD_KINDS.get(name)
+    if kind is None:
+        raise KeyError(f"unknown field {name!r}; known fields: {', '.join(sorted(FIELD_KINDS))}")
+    if kind == "scalar":
+        return (particle_count,)
+    if kind == "vector":
+        return (particle_count, dim)
+    return (particle_count, int(kind))
+
+
+@define(kw_only=True)
+class ParticleState:
+    """The arrays of one particle set at one time. Fields are attributes: ``state.density``."""
+
+    arrays: dict[str, np.ndarray]
+    dim: int
+    time: float = 0.0
+    step: int = 0
+
+    @classmethod
+    def allocate(cls, names: Iterable[str], *, particle_count: int, dim: int) -> "ParticleState":
+        """Zero-filled arrays for exactly ``names``."""
+        arrays = {name: np.zeros(field_shape(name, particle_count, dim)) for name in sorted(set(names))}
+        return cls(arrays=arrays, dim=dim)
+
+    @property
+    def particle_count(self) -> int:
+        return next(iter(self.arrays.values())).shape[0]
+
+    @property
+    def names(self) -> frozenset[str]:
+        return frozenset(self.arrays)
+
+    def __getattr__(self, name):
+        # Only called when normal lookup fails, i.e. for field names.
+        try:
+            arrays = object.__getattribute__(self, "arrays")
+        except AttributeError:
+            raise AttributeError(name) from None
+        try:
+            return arrays[name]
+        except KeyError:
+            raise AttributeError(
+                f"this scene carries no field {name!r}; it has: {', '.join(sorted(arrays))}"
+            ) from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.arrays
+
+    def fill(self, values: Mapping[str, object]) -> None:
+        """Copy initial values in, checking every shape."""
+        for name, value in values.items():
+            if name not in self.arrays:
+                raise KeyError(f"no field {name!r} in this scene; it has: {', '.join(sorted(self.arrays))}")
+            target = self.arrays[name]
+            array = np.asarray(value, dtype=np.float64)
+            try:
+                target[...] = np.broadcast_to(array, target.shape)
+            except ValueError:
+                raise ValueError(f"initial {name} has shape {array.shape}; expected {target.shape} or broadcastable") from None
+
+    def copy(self) -> "ParticleState":
+        return ParticleState(arrays={k: v.copy() for k, v in self.arrays.items()}, dim=self.dim, time=self.time, step=self.step)
+
+    def save(self, path) -> Path:
+        """Write every field, the time and the step to a ``.npz`` file."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, time=self.time, step=self.step, dim=self.dim, **self.arrays)
+        return path
+
+    @classmethod
+    def load(cls, path) -> "ParticleState":
+        with np.load(path) as data:
+            meta = {"time", "step", "dim"}
+            arrays = {k: data[k].copy() for k in data.files if k not in meta}
+            return cls(arrays=arrays, dim=int(data["dim"]), time=float(data["time"]), step=int(data["step"]))

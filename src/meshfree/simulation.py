@@ -1,0 +1,273 @@
+"""Composition of a simulation from components, its configuration check, and the run loop.
+
+`Simulation` holds no physics: it allocates the particle fields that its components
+declare, checks the whole configuration before step 0, and calls the components in order.
+
+Examples
+--------
+See ``examples/gas/noh_cylindrical.py`` for a complete scene.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+from attrs import define, field, validators
+
+from .balance import BalanceLaws
+from .basis import BasisBuilder, IllConditionedMomentMatrix, NonFiniteField
+from .boundaries import Boundary
+from .derivatives import Derivatives, mirrored_cloud
+from .geometry import Geometry
+from .integrators import CentralDifference, Integrator
+from .materials import Material
+from .particles import FIELD_KINDS, ParticleState
+from .smoothers import Smoother
+from .timestepping import CourantTimeStep
+
+__all__ = ["Simulation", "ConfigurationError", "SimulationUnstable"]
+
+
+class ConfigurationError(ValueError):
+    """The composed simulation is incomplete or inconsistent; found before step 0."""
+
+
+class SimulationUnstable(RuntimeError):
+    """The run produced a non-physical state. ``step``, ``time``, ``particle`` and ``field``
+    say where; ``saved_to`` is the file holding the last good state."""
+
+    def __init__(self, step, time, particle, field_name, detail, saved_to):
+        self.step, self.time, self.particle, self.field, self.saved_to = step, time, particle, field_name, saved_to
+        super().__init__(
+            f"unstable at step {step}, t = {time:.6g}: particle {particle}, {field_name}: {detail}. "
+            f"Last good state (step {step - 1}) saved to {saved_to}"
+        )
+
+
+def _tuple_of(kind):
+    return validators.deep_iterable(validators.instance_of(kind), validators.instance_of(tuple))
+
+
+@define(kw_only=True)
+class Simulation:
+    """A scene: initial particle fields and the components that advance them.
+
+    Parameters
+    ----------
+    initial : mapping of field name to array (or scalar, broadcast): every field that is
+        advanced in time or read without being computed (position, velocity, mass, density,
+        smoothing length, and specific energy when the energy equation is carried).
+    geometry, basis, material : the coordinates, the basis builder and the constitutive model.
+    balance : the balance laws (default: mass, momentum and energy, no artificial dissipation).
+    boundaries : boundary conditions, applied in order.
+    smoother : optional end-of-step smoother (the paper's conservative smoothing).
+
+    integrator : default the central-difference method.
+    time_step : default ``CourantTimeStep(number=0.2)`` (eq. 3.22).
+    failure_directory : where the last good state is written if the run goes unstable.
+    """
+
+    initial: Mapping[str, object]
+    geometry: Geometry = field(validator=validators.instance_of(Geometry))
+    basis: BasisBuilder = field(validator=validators.instance_of(BasisBuilder))
+    material: Material = field(validator=validators.instance_of(Material))
+    balance: BalanceLaws = field(factory=BalanceLaws, validator=validators.instance_of(BalanceLaws))
+    boundaries: tuple = field(default=(), converter=tuple, validator=_tuple_of(Boundary))
+    smoother: Smoother | None = field(default=None, validator=validators.optional(validators.instance_of(Smoother)))
+    integrator: Integrator = field(factory=CentralDifference, validator=validators.instance_of(Integrator))
+    time_step: CourantTimeStep = field(factory=CourantTimeStep)
+    failure_directory: Path = field(default=Path("."), converter=Path)
+    state: ParticleState = field(init=False)
+    _derivatives: object = field(init=False, default=None, repr=False)
+    _on_axis: object = field(init=False, default=None, repr=False)
+    _kinematics: object = field(init=False, default=None, repr=False)
+    _viscous_pressure: object = field(init=False, default=0.0, repr=False)
+    #: `totals()` at time 0, for conservation accounts.
+    initial_totals: dict = field(init=False, factory=dict)
+
+    def __attrs_post_init__(self):
+        self.state = self._allocate_checked()
+        self.material.initialise(self.state)
+        self.prepare(self.state)
+        self._kinematics = self.balance.kinematics(self.state, self._derivatives, self.geometry, self._on_axis)
+        self._viscous_pressure = self.balance.viscous_pressure(self.state, self._kinematics)
+        self.state.acceleration[...] = self.acceleration(self.state)
+        self.initial_totals = self.totals()
+
+    # ------------------------------------------------------------------ configuration
+    def components(self) -> list[tuple[str, object]]:
+        """(role, component) pairs, in the order they act."""
+        roles = [("material", self.material), ("balance", self.balance)]
+        roles += [(f"boundary {k}", b) for k, b in enumerate(self.boundaries)]
+        if self.smoother is not None:
+            roles.append(("smoother", self.smoother))
+        roles.append(("time step", self.time_step))
+
+        return roles
+
+    def _allocate_checked(self) -> ParticleState:
+        problems: list[str] = []
+        computed = set(self.material.writes) | set(self.balance.writes)
+        readers: dict[str, list[str]] = {}
+        for role, component in self.components():
+            for name in sorted(set(component.reads) | set(getattr(component, "evolves", ()))):
+                readers.setdefault(name, []).append(f"{type(component).__name__} ({role})")
+        readers.setdefault("position", []).append(f"{self.basis.name} (basis)")
+        needed = set(readers) - computed
+        given = set(self.initial)
+        for name in sorted(needed - given):
+            problems.append(
+                f"{' and '.join(readers[name])} read(s) {name!r}, which no component computes "
+                f"and the initial state does not set"
+            )
+        unused = given - set(readers) - computed
+        for name in sorted(unused):
+            problems.append(f"the initial state sets {name!r}, which no component of this scene uses")
+        for name in sorted(set(readers) | computed | given):
+            if name not in FIELD_KINDS:
+                problems.append(f"field {name!r} is not registered (meshfree.particles.register_field)")
+
+        positions = np.asarray(self.initial.get("position", np.empty((0, 0))), dtype=float)
+        dim = self.geometry.dim
+        if positions.ndim != 2 or positions.shape[1] != dim:
+            problems.append(f"{self.geometry.name} geometry is {dim}-D but initial positions have shape {positions.shape}")
+        kernel = self.basis.kernel
+        if dim not in kernel.dimensions:
+            problems.append(f"kernel {kernel.name} is valid in dimensions {kernel.dimensions}, but {self.geometry.name} is {dim}-D")
+        if problems:
+            raise ConfigurationError("simulation is not consistent:\n  - " + "\n  - ".join(problems))
+
+        try:
+            self.geometry.check_points(positions)
+        except ValueError as error:
+            raise ConfigurationError(str(error)) from None
+        state = ParticleState.allocate(set(readers) | computed, particle_count=positions.shape[0], dim=dim)
+        state.fill({name: self.initial[name] for name in given})
+        for name in ("mass", "density", "smoothing_length"):
+            values = state.arrays.get(name)
+            if values is not None and not np.all(np.isfinite(values) & (values > 0.0)):
+                bad = int(np.flatnonzero(~(np.isfinite(values) & (values > 0.0)))[0])
+                raise ConfigurationError(f"initial {name} must be positive; particle {bad} has {float(values[bad])}")
+        return state
+
+    # ------------------------------------------------------------------ the system the integrator drives
+    def constrain_velocity(self, state) -> None:
+        for boundary in self.boundaries:
+            boundary.constrain_velocity(state, self._on_axis)
+
+    def prepare(self, state) -> None:
+        self._on_axis = self.geometry.on_axis(state.position, state.smoothing_length)
+        mirror = any(getattr(boundary, "mirror", False) for boundary in self.boundaries)
+        cloud = mirrored_cloud(
+            state.position, state.mass / state.density, state.smoothing_length,
+            radial_axis=self.geometry.radial_axis if mirror else None,
+            reach=self.basis.kernel.support * float(state.smoothing_length.max()),
+            on_axis=self._on_axis,
+        )
+        self._derivatives = Derivatives(self.basis, cloud)
+
+    def first_order_rates(self, state) -> dict:
+        self._kinematics = self.balance.kinematics(state, self._derivatives, self.geometry, self._on_axis)
+        self._viscous_pressure = self.balance.viscous_pressure(state, self._kinematics)
+        return self.balance.first_order_rates(
+            state, self._derivatives, self.geometry, self._kinematics, self._viscous_pressure
+        )
+
+    def update_material(self, state, dt) -> None:
+        self.material.update(state, self._kinematics, dt)
+
+    def acceleration(self, state) -> np.ndarray:
+        return self.balance.acceleration(state, self._derivatives, self._viscous_pressure)
+
+    # ------------------------------------------------------------------ running
+    def totals(self) -> dict[str, float]:
+        """Mass, kinetic and internal energy of the particles (velocity synchronised with the
+        positions)."""
+        state = self.state
+        velocity = self.integrator.synchronised_velocity(state)
+        totals = {"mass": float(state.mass.sum()), "kinetic_energy": float(0.5 * (state.mass * (velocity**2).sum(axis=1)).sum())}
+        if "specific_energy" in state:
+            totals["internal_energy"] = float((state.mass * state.specific_energy).sum())
+        return totals
+
+    def _first_problem(self, state):
+        for name in sorted(state.arrays):
+            values = state.arrays[name].reshape(state.particle_count, -1)
+            bad = ~np.isfinite(values).all(axis=1)
+            if bad.any():
+                particle = int(np.flatnonzero(bad)[0])
+                return particle, name, f"{values[particle].tolist()} is not finite"
+        bad = state.density <= 0.0
+        if bad.any():
+            particle = int(np.flatnonzero(bad)[0])
+            return particle, "density", f"{float(state.density[particle])} is not positive"
+        axis = self.geometry.radial_axis
+        if axis is not None:
+            bad = state.position[:, axis] < 0.0
+            if bad.any():
+                particle = int(np.flatnonzero(bad)[0])
+                return particle, "position", f"radius {float(state.position[particle, axis])} crossed the axis"
+        return None
+
+    def run(
+        self,
+        end_time: float,
+        *,
+        max_steps: int | None = None,
+        progress: bool = True,
+        callbacks: Sequence[Callable[["Simulation"], None]] = (),
+    ) -> ParticleState:
+        """Advance to ``end_time`` (or ``max_steps`` steps). ``callbacks`` are called after each
+        step with the simulation. Returns the state."""
+        state = self.state
+        if not (math.isfinite(end_time) and end_time > state.time):
+            raise ValueError(f"end_time must be a finite time after t = {state.time}, got {end_time!r}")
+        bar = _progress_bar(progress, state.time, end_time)
+        last_good = state.copy()
+        taken = 0
+        try:
+            while state.time < end_time * (1.0 - 1e-12) and (max_steps is None or taken < max_steps):
+                dt = min(self.time_step(state, self._kinematics.divergence), end_time - state.time)
+                try:
+                    self.integrator.step(state, self, dt)
+                    if self.smoother is not None:
+                        self.smoother.apply(state, self._derivatives)
+                    for boundary in self.boundaries:
+                        boundary.after_step(state, self._on_axis)
+                    problem = self._first_problem(state)
+                except IllConditionedMomentMatrix as error:
+                    problem = (int(error.particles[0]), "moment matrix", str(error).splitlines()[1].strip())
+                except NonFiniteField as error:
+                    problem = (error.particle, "a field entering a derivative", str(error))
+                if problem is not None:
+                    saved = last_good.save(self.failure_directory / "last_good_state.npz")
+                    raise SimulationUnstable(state.step, state.time, *problem, saved)
+                last_good = state.copy()
+                taken += 1
+                for callback in callbacks:
+                    callback(self)
+                if bar is not None:
+                    bar.update(dt)
+        finally:
+            if bar is not None:
+                bar.close()
+        return state
+
+
+def _progress_bar(enabled, start, end):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=end - start,
+        initial=0.0,
+        file=sys.stderr,
+        bar_format="{l_bar}{bar}| simulated {n:.4g} of {total:.4g} [{elapsed}<{remaining}]",
+        desc="meshfree",
+        leave=True,
+    )

@@ -1,0 +1,46 @@
+"""Time-step control."""
+
+from __future__ import annotations
+
+import numpy as np
+from attrs import field, frozen, validators
+
+__all__ = ["CourantTimeStep"]
+
+
+@frozen(kw_only=True)
+class CourantTimeStep:
+    """dt = C min_i h_i / (c_i + |U_i|) (Batra & Zhang 2008, eq. 3.22; C = 0.2 there).
+
+    ``maximum`` caps dt (useful while the gas is still cold and at rest).
+    ``compression_number`` (off by default, the paper's rule alone) adds the limit
+    ``dt <= compression_number / max |div U|`` on the relative volume change per step, which a
+    cold gas collapsing onto an axis needs: there ``|U_R| / R`` grows without bound while
+    ``h / (c + |U|)`` does not.
+    """
+
+    number: float = field(default=0.2, converter=float, validator=[validators.gt(0.0), validators.le(1.0)])
+    maximum: float = field(default=np.inf, converter=float, validator=validators.gt(0.0))
+    compression_number: float | None = field(default=None, validator=validators.optional(validators.gt(0.0)))
+
+    reads = frozenset({"smoothing_length", "sound_speed", "velocity"})
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+    def __call__(self, state, divergence=None) -> float:
+        signal = state.sound_speed + np.linalg.norm(state.velocity, axis=1)
+        with np.errstate(divide="ignore"):
+            local = np.where(signal > 0.0, state.smoothing_length / signal, np.inf)
+        dt = min(self.number * float(local.min()), self.maximum)
+        if self.compression_number is not None and divergence is not None:
+            largest = float(np.max(np.abs(divergence)))
+            if largest > 0.0:
+                dt = min(dt, self.compression_number / largest)
+        if not np.isfinite(dt):
+            raise ValueError(
+                "no signal speed anywhere (every particle has c + |U| = 0) and no maximum time step: "
+                "set CourantTimeStep(maximum=...)"
+            )
+        return dt

@@ -1,0 +1,136 @@
+"""Composition: the configuration check before step 0, field allocation, instability."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from attrs import frozen
+
+import meshfree as mf
+from meshfree.simulation import ConfigurationError, SimulationUnstable
+
+
+def _gas_scene(**overrides):
+    n = 41
+    x = np.linspace(-1.0, 1.0, n)
+    spacing = x[1] - x[0]
+    geometry = mf.geometry.Planar(dimension=1)
+    volumes = geometry.lattice_volumes(x[:, None], spacing, [-1.0], [1.0])
+    density = 1.0 + 1e-3 * np.exp(-((x / 0.3) ** 2))
+    initial = {
+        "position": x[:, None],
+        "velocity": np.zeros((n, 1)),
+        "mass": volumes * density,
+        "density": density,
+        "specific_energy": density ** 0.4 / 0.4,
+        "smoothing_length": 1.5 * spacing,
+    }
+    keywords = dict(
+        initial=initial,
+        geometry=geometry,
+        basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+        material=mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=1.4)),
+    )
+    keywords.update(overrides)
+    return keywords
+
+
+def test_a_gas_scene_carries_exactly_the_fields_it_needs():
+    simulation = mf.Simulation(**_gas_scene())
+    assert simulation.state.names == {
+        "position", "velocity", "acceleration", "mass", "density", "pressure", "sound_speed",
+        "specific_energy", "smoothing_length",
+    }
+
+
+def test_missing_initial_field_names_the_reader_and_the_field():
+    scene = _gas_scene()
+    del scene["initial"]["specific_energy"]
+    with pytest.raises(ConfigurationError, match=r"IdealGas \(material\) and BalanceLaws \(balance\) read\(s\) 'specific_energy'"):
+        mf.Simulation(**scene)
+
+
+def test_field_set_but_used_by_nothing_is_refused():
+    scene = _gas_scene()
+    scene["initial"]["temperature"] = 293.0
+    with pytest.raises(ConfigurationError, match="sets 'temperature', which no component of this scene uses"):
+        mf.Simulation(**scene)
+
+
+def test_heat_conduction_without_the_energy_equation_is_refused():
+    with pytest.raises(ValueError, match="heat_conduction conducts specific energy; it needs energy=True"):
+        mf.balance.BalanceLaws(energy=False, heat_conduction=mf.dissipation.ArtificialHeatConduction())
+
+
+@frozen
+class ThreeDimensionalOnly(mf.kernels.CubicSpline):
+    dimensions = (3,)
+
+
+def test_kernel_geometry_mismatch_fails_before_step_zero():
+    scene = _gas_scene(basis=mf.basis.MSPH(kernel=ThreeDimensionalOnly()))
+    with pytest.raises(ConfigurationError, match=r"kernel ThreeDimensionalOnly is valid in dimensions \(3,\), but Planar is 1-D"):
+        mf.Simulation(**scene)
+
+
+def test_positions_of_the_wrong_dimension_are_named():
+    scene = _gas_scene(geometry=mf.geometry.Planar(dimension=2))
+    with pytest.raises(ConfigurationError, match=r"Planar geometry is 2-D but initial positions have shape \(41, 1\)"):
+        mf.Simulation(**scene)
+
+
+def test_non_positive_initial_density_is_named():
+    scene = _gas_scene()
+    scene["initial"]["density"] = np.where(np.arange(41) == 5, 0.0, 1.0)
+    with pytest.raises(ConfigurationError, match="initial density must be positive; particle 5 has 0.0"):
+        mf.Simulation(**scene)
+
+
+def test_acoustic_pulse_travels_at_the_sound_speed_and_mass_is_exact():
+    """A small Gaussian density pulse splits into two travelling at c = sqrt(gamma P / rho)."""
+    n = 401
+    x = np.linspace(-1.0, 1.0, n)
+    spacing = x[1] - x[0]
+    gamma = 1.4
+    density = 1.0 + 1e-3 * np.exp(-((x / 0.1) ** 2))
+    geometry = mf.geometry.Planar(dimension=1)
+    volumes = geometry.lattice_volumes(x[:, None], spacing, [-1.0], [1.0])
+    simulation = mf.Simulation(
+        initial={
+            "position": x[:, None], "velocity": np.zeros((n, 1)), "mass": volumes * density, "density": density,
+            "specific_energy": density ** (gamma - 1) / (gamma - 1), "smoothing_length": 1.5 * spacing,
+        },
+        geometry=geometry,
+        basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+        material=mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=gamma)),
+    )
+    end = 0.3
+    simulation.run(end, progress=False)
+    state = simulation.state
+    right = n // 2 + np.argmax(state.density[n // 2:])
+    assert state.position[right, 0] == pytest.approx(math.sqrt(gamma) * end, abs=2 * spacing)
+    assert state.density[right] - 1.0 == pytest.approx(0.5e-3, rel=0.1)
+    assert simulation.totals()["mass"] == simulation.initial_totals["mass"]
+    energy = lambda t: t["kinetic_energy"] + t["internal_energy"]
+    assert energy(simulation.totals()) == pytest.approx(energy(simulation.initial_totals), rel=1e-6)
+
+
+def test_unstable_run_stops_naming_step_time_particle_and_keeps_the_last_good_state(tmp_path):
+    """Cold gas driven onto the axis with no dissipation: particle 1 crosses the axis."""
+    from meshfree.problems import noh
+
+    simulation = noh.build(particles=60, failure_directory=tmp_path)
+    with pytest.raises(SimulationUnstable, match=r"unstable at step \d+, t = [0-9.e-]+: particle 1, position") as caught:
+        simulation.run(0.6, progress=False)
+    error = caught.value
+    saved = mf.particles.ParticleState.load(error.saved_to)
+    assert saved.step == error.step - 1
+    assert np.all(saved.position[:, 0] >= 0.0)
+
+
+def test_end_time_must_lie_ahead():
+    simulation = mf.Simulation(**_gas_scene())
+    with pytest.raises(ValueError, match="end_time must be a finite time after t = 0.0, got -1.0"):
+        simulation.run(-1.0, progress=False)
