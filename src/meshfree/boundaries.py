@@ -7,31 +7,19 @@ component.
 
 from __future__ import annotations
 
-import abc
-
 import numpy as np
 from attrs import frozen
+
+from .components import Component
 
 __all__ = ["Boundary", "SymmetryAxis"]
 
 
 @frozen(kw_only=True)
-class Boundary(abc.ABC):
+class Boundary(Component):
     """1. ``reads``/``writes``: the fields used. 2. ``constrain_velocity(state, on_axis)``:
     essential conditions on the velocity, after each kick. 3. ``after_step(state, on_axis)``:
     anything at the end of a step (contact, release)."""
-
-    @property
-    def name(self) -> str:
-        return type(self).__name__
-
-    @property
-    @abc.abstractmethod
-    def reads(self) -> frozenset[str]: ...
-
-    @property
-    @abc.abstractmethod
-    def writes(self) -> frozenset[str]: ...
 
     def constrain_velocity(self, state, on_axis) -> None:
         """Essential velocity conditions (default: none)."""

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import abc
 import math
+from typing import ClassVar
 
 import numpy as np
 from attrs import field, frozen, validators
@@ -121,45 +122,48 @@ class Planar(Geometry):
 
 
 @frozen
-class CylindricalRadial(Geometry):
+class _Radial(Geometry):
+    """One radial coordinate with cylindrical (k = 2) or spherical (k = 3) symmetry:
+    div u = du/dr + (k - 1) u/r, and k du/dr at the axis or centre; the volume of the shell
+    between r_1 and r_2 is ``ball (r_2**k - r_1**k)``."""
+
+    radial_axis: int | None = field(default=0, init=False)
+    space_dimension: ClassVar[int]
+    ball: ClassVar[float]  # volume of the unit ball in k dimensions (per unit length for k = 2)
+
+    @property
+    def dim(self):
+        return 1
+
+    def lattice_volumes(self, points, spacing, lower, upper):
+        low, high = tributary_widths(points[:, 0], spacing, max(lower[0], 0.0), upper[0])
+        k = self.space_dimension
+        return self.ball * (high**k - low**k)
+
+    def _curvature_divergence(self, vector, gradient, radius, on_axis):
+        return (self.space_dimension - 1) * _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+
+
+@frozen
+class CylindricalRadial(_Radial):
     """One radial coordinate R with cylindrical symmetry; volumes per unit length.
 
     div u = du/dR + u/R, and 2 du/dR on the axis.
     """
 
-    radial_axis: int | None = field(default=0, init=False)
-
-    @property
-    def dim(self):
-        return 1
-
-    def lattice_volumes(self, points, spacing, lower, upper):
-        low, high = tributary_widths(points[:, 0], spacing, max(lower[0], 0.0), upper[0])
-        return math.pi * (high**2 - low**2)
-
-    def _curvature_divergence(self, vector, gradient, radius, on_axis):
-        return _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+    space_dimension = 2
+    ball = math.pi
 
 
 @frozen
-class SphericalRadial(Geometry):
+class SphericalRadial(_Radial):
     """One radial coordinate r with spherical symmetry.
 
     div u = du/dr + 2 u/r, and 3 du/dr at the centre.
     """
 
-    radial_axis: int | None = field(default=0, init=False)
-
-    @property
-    def dim(self):
-        return 1
-
-    def lattice_volumes(self, points, spacing, lower, upper):
-        low, high = tributary_widths(points[:, 0], spacing, max(lower[0], 0.0), upper[0])
-        return 4.0 / 3.0 * math.pi * (high**3 - low**3)
-
-    def _curvature_divergence(self, vector, gradient, radius, on_axis):
-        return 2.0 * _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+    space_dimension = 3
+    ball = 4.0 / 3.0 * math.pi
 
 
 @frozen

@@ -7,26 +7,16 @@ import abc
 import numpy as np
 from attrs import field, frozen, validators
 
+from .components import Component
+
 
 __all__ = ["Smoother", "ConservativeSmoothing"]
 
 
 @frozen(kw_only=True)
-class Smoother(abc.ABC):
+class Smoother(Component):
     """Relaxes fields at the end of a step; ``apply(state, derivatives)`` changes the fields
     in ``writes`` in place, with the step's `meshfree.derivatives.Derivatives`."""
-
-    @property
-    def name(self) -> str:
-        return type(self).__name__
-
-    @property
-    @abc.abstractmethod
-    def reads(self) -> frozenset[str]: ...
-
-    @property
-    @abc.abstractmethod
-    def writes(self) -> frozenset[str]: ...
 
     @abc.abstractmethod
     def apply(self, state, derivatives) -> None: ...
