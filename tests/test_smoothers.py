@@ -34,12 +34,15 @@ def test_smoothing_relaxes_toward_the_kernel_average_by_a_cs():
     assert np.ptp(state.density) < np.ptp(before)
 
 
-def test_energy_conserving_variant_conserves_total_energy_per_particle():
+def test_energy_conserving_variant_conserves_total_energy_and_only_heats():
     state, derivatives = _state_and_derivatives(1)
-    total_before = 0.5 * (state.velocity**2).sum(axis=1) + state.specific_energy
+    energy_before = state.specific_energy.copy()
+    total = lambda: float((state.mass * (0.5 * (state.velocity**2).sum(axis=1) + state.specific_energy)).sum())
+    before = total()
     mf.smoothers.ConservativeSmoothing(coefficient=0.5, conserve_energy=True).apply(state, derivatives)
-    total_after = 0.5 * (state.velocity**2).sum(axis=1) + state.specific_energy
-    np.testing.assert_allclose(total_after, total_before, rtol=1e-13)
+    assert total() == pytest.approx(before, rel=1e-13)
+    assert np.all(state.specific_energy >= energy_before)
+    assert state.specific_energy.max() > energy_before.max()
 
 
 def test_coefficient_outside_the_papers_range_is_refused():

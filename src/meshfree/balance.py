@@ -76,18 +76,17 @@ class BalanceLaws:
         divergence = geometry.divergence(state.velocity, velocity_gradient, state.position, on_axis)
         return Kinematics(velocity_gradient=velocity_gradient, divergence=divergence, on_axis=on_axis)
 
-    def viscous_pressure(self, state, kinematics: Kinematics) -> np.ndarray | float:
+    def viscous_rates(self, state, derivatives, geometry):
+        """(dU/dt, de/dt) of the artificial viscosity, or (0, 0) without one."""
         if self.artificial_viscosity is None:
-            return 0.0
-        return self.artificial_viscosity.pressure(
-            state.density, state.sound_speed, state.smoothing_length, kinematics.divergence
-        )
+            return 0.0, 0.0
+        return self.artificial_viscosity.rates(state, derivatives, geometry)
 
-    def first_order_rates(self, state, derivatives, geometry, kinematics: Kinematics, viscous_pressure) -> dict:
+    def first_order_rates(self, state, derivatives, geometry, kinematics: Kinematics, viscous_heating) -> dict:
         """d rho/dt (eq. 3.1) and, with energy, de/dt (eq. 3.4) from the current velocity."""
         rates = {"density": -state.density * kinematics.divergence}
         if self.energy:
-            energy_rate = -(state.pressure + viscous_pressure) / state.density * kinematics.divergence
+            energy_rate = -state.pressure / state.density * kinematics.divergence + viscous_heating
             if self.heat_conduction is not None:
                 energy_rate = energy_rate + self._conduction(state, derivatives, geometry, kinematics)
             rates["specific_energy"] = energy_rate
@@ -103,7 +102,6 @@ class BalanceLaws:
         flux_gradient = derivatives.vector_gradient(flux)
         return geometry.divergence(flux, flux_gradient, state.position, kinematics.on_axis) / state.density
 
-    def acceleration(self, state, derivatives, viscous_pressure) -> np.ndarray:
-        """dU/dt = div sigma / rho (eqs. 3.2-3.3); for an isotropic stress -grad(P + q) / rho."""
-        total_pressure = state.pressure + viscous_pressure
-        return -derivatives.gradient(total_pressure) / state.density[:, None]
+    def acceleration(self, state, derivatives, viscous_acceleration) -> np.ndarray:
+        """dU/dt = div sigma / rho (eqs. 3.2-3.3); for an isotropic stress -grad P / rho."""
+        return -derivatives.gradient(state.pressure) / state.density[:, None] + viscous_acceleration

@@ -336,7 +336,7 @@ class _TaylorCorrected(BasisBuilder):
     ``highest_derivative``, its condition check and the opt-in fallback."""
 
     #: Largest accepted 1-norm condition number of a particle's scaled B.
-    max_condition: float = field(default=1e8, converter=float, validator=_check_max_condition)
+    max_condition: float = field(default=1e6, converter=float, validator=_check_max_condition)
     #: None (raise on a bad particle), or a lower-order builder name used for bad particles.
     fallback: str | None = field(default=None)
     allowed_fallbacks: ClassVar[tuple[str, ...]]

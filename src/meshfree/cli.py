@@ -160,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     noh.add_argument("--end-time", type=float, default=0.6, metavar="T")
     noh.add_argument("--basis", choices=("msph", "cspm", "sph"), default="msph")
     noh.add_argument("--a-cs", type=float, default=0.3, metavar="A", help="conservative smoothing coefficient")
-    noh.add_argument("--artificial-viscosity", action="store_true", help="add Monaghan viscosity (off in the paper)")
+    noh.add_argument("--artificial-viscosity", action="store_true", help="add the pairwise Monaghan viscosity, alpha = 1, beta = 2 (off in the paper)")
     noh.add_argument("--mirror", action="store_true", help="mirror particles across the axis (off in the paper)")
     noh.add_argument("--compression-number", type=float, default=None, metavar="C",
                      help="also limit dt to C / max|div U| (off in the paper)")

@@ -1,8 +1,8 @@
 """Optional dissipation: artificial viscosity and artificial heat conduction.
 
 Both are off by default: the paper's MSPH runs use conservative smoothing as their only
-dissipation (Batra & Zhang 2008, section 4.1). Both are written in continuum form, on the
-basis builder's derivatives, because MSPH derivatives are not pairwise sums.
+dissipation (Batra & Zhang 2008, section 4.1). The viscosity is a pairwise SPH sum; the heat
+conduction is written in continuum form on the basis builder's derivatives.
 """
 
 from __future__ import annotations
@@ -10,28 +10,47 @@ from __future__ import annotations
 import numpy as np
 from attrs import field, frozen, validators
 
+from . import _assembly
+
 __all__ = ["MonaghanViscosity", "ArtificialHeatConduction"]
 
 
 @frozen(kw_only=True)
 class MonaghanViscosity:
-    """Monaghan's artificial viscosity in its bulk (divergence) form (Monaghan 1992, eq. 4.2;
-    Monaghan & Gingold 1983).
+    """Monaghan's pairwise artificial viscosity (Monaghan 1992, eqs. 4.1-4.2), applied over the
+    step's neighbour pairs:
 
-    The pair term ``Pi_ab = (-alpha c mu + beta mu**2) / rho`` with ``mu ~ h div U`` becomes a
-    viscous pressure added to P in the momentum and energy equations:
+        Pi_ij = (-alpha c_ij mu_ij + beta mu_ij**2) / rho_ij   where (U_i - U_j).(x_i - x_j) < 0
+        mu_ij = h_ij (U_i - U_j).(x_i - x_j) / (r_ij**2 + 0.01 h_ij**2)
+        dU_i/dt += -sum_j m_j Pi_ij grad_i W_ij,   de_i/dt += 1/2 sum_j m_j Pi_ij U_ij . grad_i W_ij
 
-        q = rho (-alpha c mu + beta mu**2),   mu = h min(div U, 0)
-
-    so it acts in compression only. Typical values: gas alpha = 1, beta = 2.
+    It is pairwise antisymmetric, so it keeps approaching particles apart. In radial and
+    axisymmetric geometries the pair masses are the planar-equivalent ``m_j = rho_j D_j**d``
+    with D_j the local spacing in the computational coordinates, i.e. the ring mass divided by
+    its perimeter (Johnson's axisymmetric SPH, the paper's ref. [16]). Typical values: gas
+    alpha = 1, beta = 2.
     """
 
     alpha: float = field(default=1.0, converter=float, validator=validators.ge(0.0))
     beta: float = field(default=2.0, converter=float, validator=validators.ge(0.0))
 
-    def pressure(self, density, sound_speed, smoothing_length, divergence) -> np.ndarray:
-        mu = smoothing_length * np.minimum(divergence, 0.0)
-        return density * (-self.alpha * sound_speed * mu + self.beta * mu * mu)
+    def rates(self, state, derivatives, geometry) -> tuple[np.ndarray, np.ndarray]:
+        """(dU/dt, de/dt) of the viscosity at the real particles."""
+        cloud = derivatives.cloud
+        kernel = derivatives.builder.kernel
+        neighbors = derivatives.operators.neighbors
+        points = cloud.points
+        spacing = geometry.particle_spacing(state.position, state.mass / state.density)
+        weights = cloud.scalars(spacing**geometry.dim)
+        h = cloud.smoothing_length
+        owners, partners = neighbors.owners(), neighbors.indices
+        r = np.linalg.norm(points[owners] - points[partners], axis=1)
+        _, w_dq, _ = kernel.profiles(r / (0.5 * (h[owners] + h[partners])))
+        return _assembly.monaghan_viscosity(
+            points, cloud.vectors(state.velocity), cloud.scalars(state.density), cloud.scalars(state.sound_speed),
+            h, weights, neighbors.offsets, partners, w_dq, kernel.normalisation(geometry.dim),
+            self.alpha, self.beta, cloud.real_count,
+        )
 
 
 @frozen(kw_only=True)

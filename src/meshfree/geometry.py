@@ -69,6 +69,24 @@ class Geometry(abc.ABC):
     def _curvature_divergence(self, vector, gradient, radius, on_axis) -> np.ndarray:
         """The curvature part of div u (zero for planar geometry)."""
 
+    @abc.abstractmethod
+    def cell_volume(self, points, width) -> np.ndarray:
+        """Volume of a cell of edge ``width`` (in every coordinate) centred at each point,
+        clipped at the axis: the inverse of `particle_spacing`."""
+
+    def particle_spacing(self, points, volumes) -> np.ndarray:
+        """The edge of the cell that has each particle's volume, ``cell_volume(x, D) = V``,
+        solved by bisection (the cell volume grows with D): the local particle spacing."""
+        low = np.zeros(points.shape[0])
+        high = np.ones(points.shape[0]) * float(np.max(volumes)) ** (1.0 / self.dim)
+        while np.any(self.cell_volume(points, high) < volumes):
+            high = np.where(self.cell_volume(points, high) < volumes, 2.0 * high, high)
+        for _ in range(60):
+            middle = 0.5 * (low + high)
+            small = self.cell_volume(points, middle) < volumes
+            low, high = np.where(small, middle, low), np.where(small, high, middle)
+        return 0.5 * (low + high)
+
     @property
     def name(self) -> str:
         return type(self).__name__
@@ -120,6 +138,9 @@ class Planar(Geometry):
     def _curvature_divergence(self, vector, gradient, radius, on_axis):
         return 0.0
 
+    def cell_volume(self, points, width):
+        return width**self.dim
+
 
 @frozen
 class _Radial(Geometry):
@@ -142,6 +163,10 @@ class _Radial(Geometry):
 
     def _curvature_divergence(self, vector, gradient, radius, on_axis):
         return (self.space_dimension - 1) * _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+
+    def cell_volume(self, points, width):
+        radius, k = points[:, 0], self.space_dimension
+        return self.ball * ((radius + 0.5 * width) ** k - np.maximum(radius - 0.5 * width, 0.0) ** k)
 
 
 @frozen
@@ -188,3 +213,7 @@ class Axisymmetric(Geometry):
 
     def _curvature_divergence(self, vector, gradient, radius, on_axis):
         return _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+
+    def cell_volume(self, points, width):
+        radius = points[:, 0]
+        return math.pi * ((radius + 0.5 * width) ** 2 - np.maximum(radius - 0.5 * width, 0.0) ** 2) * width

@@ -48,6 +48,11 @@ class SimulationUnstable(RuntimeError):
         )
 
 
+class _CollapsedTimeStep(Exception):
+    def __init__(self, dt):
+        self.dt = dt
+
+
 def _tuple_of(kind):
     return validators.deep_iterable(validators.instance_of(kind), validators.instance_of(tuple))
 
@@ -68,7 +73,10 @@ class Simulation:
 
     integrator : default the central-difference method.
     time_step : default ``CourantTimeStep(number=0.2)`` (eq. 3.22).
+
     failure_directory : where the last good state is written if the run goes unstable.
+    minimum_dt_ratio : a step shorter than this fraction of the first step stops the run as
+        unstable (a collapsing time step is how a blow-up shows while values are still finite).
     """
 
     initial: Mapping[str, object]
@@ -81,20 +89,23 @@ class Simulation:
     integrator: Integrator = field(factory=CentralDifference, validator=validators.instance_of(Integrator))
     time_step: CourantTimeStep = field(factory=CourantTimeStep)
     failure_directory: Path = field(default=Path("."), converter=Path)
+    #: The run is declared unstable when dt falls below this fraction of the first step's dt.
+    minimum_dt_ratio: float = field(default=1e-6, converter=float, validator=[validators.gt(0.0), validators.lt(1.0)])
     state: ParticleState = field(init=False)
     _derivatives: object = field(init=False, default=None, repr=False)
     _on_axis: object = field(init=False, default=None, repr=False)
     _kinematics: object = field(init=False, default=None, repr=False)
-    _viscous_pressure: object = field(init=False, default=0.0, repr=False)
+    _viscous: tuple = field(init=False, default=(0.0, 0.0), repr=False)
     #: `totals()` at time 0, for conservation accounts.
     initial_totals: dict = field(init=False, factory=dict)
+    _first_dt: float | None = field(init=False, default=None, repr=False)
 
     def __attrs_post_init__(self):
         self.state = self._allocate_checked()
         self.material.initialise(self.state)
         self.prepare(self.state)
         self._kinematics = self.balance.kinematics(self.state, self._derivatives, self.geometry, self._on_axis)
-        self._viscous_pressure = self.balance.viscous_pressure(self.state, self._kinematics)
+        self._viscous = self.balance.viscous_rates(self.state, self._derivatives, self.geometry)
         self.state.acceleration[...] = self.acceleration(self.state)
         self.initial_totals = self.totals()
 
@@ -172,16 +183,14 @@ class Simulation:
 
     def first_order_rates(self, state) -> dict:
         self._kinematics = self.balance.kinematics(state, self._derivatives, self.geometry, self._on_axis)
-        self._viscous_pressure = self.balance.viscous_pressure(state, self._kinematics)
-        return self.balance.first_order_rates(
-            state, self._derivatives, self.geometry, self._kinematics, self._viscous_pressure
-        )
+        self._viscous = self.balance.viscous_rates(state, self._derivatives, self.geometry)
+        return self.balance.first_order_rates(state, self._derivatives, self.geometry, self._kinematics, self._viscous[1])
 
     def update_material(self, state, dt) -> None:
         self.material.update(state, self._kinematics, dt)
 
     def acceleration(self, state) -> np.ndarray:
-        return self.balance.acceleration(state, self._derivatives, self._viscous_pressure)
+        return self.balance.acceleration(state, self._derivatives, self._viscous[0])
 
     # ------------------------------------------------------------------ running
     def totals(self) -> dict[str, float]:
@@ -231,8 +240,13 @@ class Simulation:
         taken = 0
         try:
             while state.time < end_time * (1.0 - 1e-12) and (max_steps is None or taken < max_steps):
-                dt = min(self.time_step(state, self._kinematics.divergence), end_time - state.time)
+                stable_dt = self.time_step(state, self._kinematics.divergence)
+                if self._first_dt is None:
+                    self._first_dt = stable_dt
+                dt = min(stable_dt, end_time - state.time)
                 try:
+                    if stable_dt < self.minimum_dt_ratio * self._first_dt:
+                        raise _CollapsedTimeStep(stable_dt)
                     self.integrator.step(state, self, dt)
                     if self.smoother is not None:
                         self.smoother.apply(state, self._derivatives)
@@ -243,6 +257,11 @@ class Simulation:
                     problem = (int(error.particles[0]), "moment matrix", str(error).splitlines()[1].strip())
                 except NonFiniteField as error:
                     problem = (error.particle, "a field entering a derivative", str(error))
+                except _CollapsedTimeStep as error:
+                    signal = state.sound_speed + np.linalg.norm(state.velocity, axis=1)
+                    particle = int(np.argmax(signal / state.smoothing_length))
+                    problem = (particle, "time step", f"dt = {error.dt:.3g} is below {self.minimum_dt_ratio:g} of the first "
+                               f"step's {self._first_dt:.3g} (c + |U| = {float(signal[particle]):.3g} there)")
                 if problem is not None:
                     saved = last_good.save(self.failure_directory / "last_good_state.npz")
                     raise SimulationUnstable(state.step, state.time, *problem, saved)

@@ -79,4 +79,12 @@ class ConservativeSmoothing(Smoother):
             average = derivatives.shepard_average(values, vector=name == "velocity")
             values += self.coefficient * (average - values)
         if self.conserve_energy:
-            state.specific_energy[...] += kinetic_before - 0.5 * (state.velocity**2).sum(axis=1)
+            released = kinetic_before - 0.5 * (state.velocity**2).sum(axis=1)
+            # Smoothing speeds some particles up; heating only where kinetic energy was lost,
+            # scaled so that the total heat equals the total loss, keeps e from going
+            # negative (a negative pressure pulls particles together) and conserves energy.
+            gained = np.maximum(released, 0.0)
+            total_gained = float((state.mass * gained).sum())
+            total_released = float((state.mass * released).sum())
+            if total_gained > 0.0 and total_released > 0.0:
+                state.specific_energy[...] += gained * (total_released / total_gained)

@@ -1,0 +1,67 @@
+"""Artificial viscosity: pairwise conservation, and a shock tube against its exact solution."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import meshfree as mf
+from meshfree.derivatives import Derivatives, mirrored_cloud
+from meshfree.particles import ParticleState
+
+
+def test_pairwise_viscosity_conserves_momentum_and_energy():
+    rng = np.random.default_rng(3)
+    points, volumes, spacing = mf.verification.jittered_lattice(14, 2, seed=3)
+    n = points.shape[0]
+    state = ParticleState.allocate(
+        {"position", "velocity", "mass", "density", "sound_speed", "smoothing_length"}, particle_count=n, dim=2
+    )
+    geometry = mf.geometry.Planar(dimension=2)
+    volumes = geometry.particle_spacing(points, volumes) ** 2
+    state.fill({"position": points, "velocity": rng.standard_normal((n, 2)), "density": 1.0 + rng.random(n),
+                "sound_speed": 1.0 + rng.random(n), "smoothing_length": 1.5 * spacing})
+    state.mass[:] = state.density * volumes
+    cloud = mirrored_cloud(points, volumes, state.smoothing_length, radial_axis=None, reach=0.0, on_axis=np.zeros(n, bool))
+    derivatives = Derivatives(mf.basis.SPH(kernel=mf.kernels.CubicSpline()), cloud)
+    acceleration, heating = mf.dissipation.MonaghanViscosity().rates(state, derivatives, geometry)
+    force = state.mass[:, None] * acceleration
+    assert np.abs(force.sum(axis=0)).max() < 1e-12 * np.abs(force).sum()
+    power = (state.mass * ((state.velocity * acceleration).sum(axis=1) + heating)).sum()
+    assert abs(power) < 1e-12 * np.abs(state.mass * heating).sum()
+    assert np.all(heating >= -1e-15) and heating.max() > 0.0  # it only heats
+
+
+def test_sod_shock_tube_with_msph_and_monaghan_viscosity():
+    """Sod (1978) at t = 0.15: exact plateau rho = 0.2656 (post-shock), p = 0.3031, u = 0.9274,
+    shock at x = 1.7522 t."""
+    n = 400
+    x = np.linspace(-0.5, 0.5, n)
+    spacing = x[1] - x[0]
+    density = np.where(x < 0.0, 1.0, 0.125)
+    pressure = np.where(x < 0.0, 1.0, 0.1)
+    gamma = 1.4
+    geometry = mf.geometry.Planar(dimension=1)
+    simulation = mf.Simulation(
+        initial={
+            "position": x[:, None], "velocity": np.zeros((n, 1)),
+            "mass": geometry.lattice_volumes(x[:, None], spacing, [-0.5], [0.5]) * density,
+            "density": density, "specific_energy": pressure / ((gamma - 1.0) * density), "smoothing_length": 1.5 * spacing,
+        },
+        geometry=geometry,
+        basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+        material=mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=gamma)),
+        balance=mf.balance.BalanceLaws(artificial_viscosity=mf.dissipation.MonaghanViscosity()),
+    )
+    simulation.run(0.15, progress=False)
+    state = simulation.state
+    position = state.position[:, 0]
+    plateau = (position > 0.17) & (position < 0.24)
+    assert state.density[plateau].mean() == pytest.approx(0.2656, rel=0.04)
+    assert state.pressure[plateau].mean() == pytest.approx(0.3031, rel=0.04)
+    assert state.velocity[plateau, 0].mean() == pytest.approx(0.9274, rel=0.04)
+    ahead = position > 1.7522 * 0.15 + 0.03  # beyond the shock and a kernel support
+    np.testing.assert_allclose(state.density[ahead], 0.125, rtol=1e-3)
+    totals, initial = simulation.totals(), simulation.initial_totals
+    energy = lambda t: t["kinetic_energy"] + t["internal_energy"]
+    assert energy(totals) == pytest.approx(energy(initial), rel=0.01)
