@@ -74,7 +74,8 @@ class BalanceLaws:
     def kinematics(self, state, derivatives, geometry: Geometry, on_axis) -> Kinematics:
         velocity_gradient = derivatives.vector_gradient(state.velocity)
         divergence = geometry.divergence(state.velocity, velocity_gradient, state.position, on_axis)
-        return Kinematics(velocity_gradient=velocity_gradient, divergence=divergence, on_axis=on_axis)
+        full = geometry.full_velocity_gradient(velocity_gradient, state.velocity, state.position, on_axis)
+        return Kinematics(velocity_gradient=velocity_gradient, full_velocity_gradient=full, divergence=divergence, on_axis=on_axis)
 
     def viscous_rates(self, state, derivatives, geometry):
         """(dU/dt, de/dt) of the artificial viscosity, or (0, 0) without one."""

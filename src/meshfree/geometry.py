@@ -70,6 +70,12 @@ class Geometry(abc.ABC):
         """The curvature part of div u (zero for planar geometry)."""
 
     @abc.abstractmethod
+    def full_velocity_gradient(self, velocity_gradient, velocity, points, on_axis) -> np.ndarray:
+        """The (n, 3, 3) physical velocity gradient from the computational one: plane strain
+        for planar 1-D and 2-D, the hoop rate U_R / R (dU_R/dR on the axis) for radial and
+        axisymmetric geometries, whose axes are (R, Z, theta) and (r, theta, phi)."""
+
+    @abc.abstractmethod
     def cell_volume(self, points, width) -> np.ndarray:
         """Volume of a cell of edge ``width`` (in every coordinate) centred at each point,
         clipped at the axis: the inverse of `particle_spacing`."""
@@ -141,6 +147,11 @@ class Planar(Geometry):
     def cell_volume(self, points, width):
         return width**self.dim
 
+    def full_velocity_gradient(self, velocity_gradient, velocity, points, on_axis):
+        full = np.zeros((velocity_gradient.shape[0], 3, 3))
+        full[:, : self.dim, : self.dim] = velocity_gradient
+        return full
+
 
 @frozen
 class _Radial(Geometry):
@@ -163,6 +174,15 @@ class _Radial(Geometry):
 
     def _curvature_divergence(self, vector, gradient, radius, on_axis):
         return (self.space_dimension - 1) * _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+
+    def full_velocity_gradient(self, velocity_gradient, velocity, points, on_axis):
+        full = np.zeros((velocity_gradient.shape[0], 3, 3))
+        full[:, 0, 0] = velocity_gradient[:, 0, 0]
+        hoop = _hoop_ratio(velocity[:, 0], points[:, 0], velocity_gradient[:, 0, 0], on_axis)
+        full[:, 2, 2] = hoop
+        if self.space_dimension == 3:
+            full[:, 1, 1] = hoop
+        return full
 
     def cell_volume(self, points, width):
         radius, k = points[:, 0], self.space_dimension
@@ -213,6 +233,12 @@ class Axisymmetric(Geometry):
 
     def _curvature_divergence(self, vector, gradient, radius, on_axis):
         return _hoop_ratio(vector[:, 0], radius, gradient[:, 0, 0], on_axis)
+
+    def full_velocity_gradient(self, velocity_gradient, velocity, points, on_axis):
+        full = np.zeros((velocity_gradient.shape[0], 3, 3))
+        full[:, :2, :2] = velocity_gradient
+        full[:, 2, 2] = _hoop_ratio(velocity[:, 0], points[:, 0], velocity_gradient[:, 0, 0], on_axis)
+        return full
 
     def cell_volume(self, points, width):
         radius = points[:, 0]

@@ -18,20 +18,24 @@ from __future__ import annotations
 
 import abc
 
+import numpy as np
 from attrs import field, frozen, validators
 
-from .eos import EOS, IdealGasEOS
+from .eos import EOS, IdealGasEOS, LinearBulk
 from .particles import ParticleState
 
-__all__ = ["Material", "Kinematics", "IdealGas"]
+__all__ = ["Material", "Kinematics", "IdealGas", "JohnsonCook", "flow_stress_johnson_cook"]
 
 
 @frozen(kw_only=True)
 class Kinematics:
     """What the balance laws computed this step and hand to the material: the velocity
-    gradient ``L[i, a, b] = dU_a/dx_b`` and the divergence of U with its curvature terms."""
+    gradient ``L[i, a, b] = dU_a/dx_b`` in the computational coordinates, the (n, 3, 3)
+    physical one (`Geometry.full_velocity_gradient`) and the divergence of U with its
+    curvature terms."""
 
     velocity_gradient: object
+    full_velocity_gradient: object
     divergence: object
     on_axis: object
 
@@ -42,8 +46,9 @@ class Material(abc.ABC):
 
     1. ``eos`` gives the pressure and the sound speed.
     2. ``reads`` and ``writes`` name the particle fields it uses; the defaults are the EOS's
-       inputs and ``pressure, sound_speed``. A subclass with internal variables extends them
-       (registering new fields with `meshfree.particles.register_field`).
+       inputs and ``pressure, sound_speed``, computed afresh each step. ``evolves`` names
+       internal variables advanced in time (default none), which need initial values
+       (new fields are registered with `meshfree.particles.register_field`).
     3. ``update(state, kinematics, dt)`` sets the written fields at the end of a step.
     4. ``initialise(state)`` sets them at time 0 (by default: ``update`` with dt = 0).
     """
@@ -61,6 +66,10 @@ class Material(abc.ABC):
     @property
     def writes(self) -> frozenset[str]:
         return frozenset({"pressure", "sound_speed"})
+
+    @property
+    def evolves(self) -> frozenset[str]:
+        return frozenset()
 
     def initialise(self, state: ParticleState) -> None:
         self.update(state, None, 0.0)
@@ -85,3 +94,116 @@ class IdealGas(Material):
         energy = _energy(state, self.eos)
         state.pressure[...] = self.eos.pressure(state.density, energy)
         state.sound_speed[...] = self.eos.sound_speed(state.density, energy)
+
+
+def _above_room_temperature(instance, attribute, value):
+    if not value > instance.room_temperature:
+        raise ValueError(
+            f"melt_temperature={value} K must exceed room_temperature={instance.room_temperature} K"
+        )
+
+
+@frozen(kw_only=True)
+class JohnsonCook(Material):
+    """Thermo-elasto-viscoplastic solid with Johnson-Cook flow stress (Johnson & Cook 1983;
+    Batra & Zhang 2008, eqs. 3.7-3.21).
+
+    Each step, with D and W the symmetric and skew parts of the physical velocity gradient:
+
+    1. Trial deviatoric stress from the Jaumann rate (eqs. 3.9-3.11), integrated with the
+       Hughes-Winget rotation Q = (I - dt W/2)^-1 (I + dt W/2), which agrees with the
+       explicit Jaumann update to first order and is exact for a rigid rotation (objective):
+       ``S* = Q S Q^T + 2 mu dev(D) dt``.
+    2. Radial return onto the von Mises surface (eqs. 3.12-3.16):
+       ``S_eq = sqrt(3/2 S*:S*)``, ``f = min(sigma_Y / S_eq, 1)``, ``S = f S*``.
+    3. Effective plastic strain increment (eqs. 3.20-3.21): ``(1 - f) S_eq / (3 mu)``.
+    4. Adiabatic heating (eqs. 3.5-3.6): ``rho C dT = beta sigma_Y d eps_p`` with the
+       Taylor-Quinney factor beta (1 in the paper); the plastic work per unit mass
+       ``sigma_Y d eps_p / rho`` is accumulated for the energy account.
+    5. Pressure from the EOS (eq. 3.17, `LinearBulk`), sound speed sqrt((K + 4 mu / 3) / rho).
+
+    Decisions (``spec/axisymmetric-solids.md``): the effective strain rate is
+    ``sqrt(2/3 dev(D):dev(D))``, the rate work-conjugate to sigma_Y; rates below the
+    reference rate are clamped to it (no softening from ``ln`` < 0); ``T*`` is clamped to
+    [0, 1]. sigma_Y is evaluated at the start of the step (explicit return).
+    """
+
+    eos: LinearBulk = field(validator=validators.instance_of(LinearBulk))
+    shear_modulus: float = field(converter=float, validator=validators.gt(0.0))  # mu [Pa]
+    yield_stress: float = field(converter=float, validator=validators.gt(0.0))  # A [Pa]
+    hardening_modulus: float = field(converter=float, validator=validators.ge(0.0))  # B [Pa]
+    hardening_exponent: float = field(converter=float, validator=validators.gt(0.0))  # n [-]
+    strain_rate_coefficient: float = field(default=0.0, converter=float, validator=validators.ge(0.0))  # C [-]
+    thermal_exponent: float = field(default=1.0, converter=float, validator=validators.gt(0.0))  # m [-]
+    room_temperature: float = field(default=293.0, converter=float, validator=validators.gt(0.0))  # T_room [K]
+    melt_temperature: float = field(converter=float, validator=_above_room_temperature)  # T_melt [K]
+    reference_strain_rate: float = field(default=1.0, converter=float, validator=validators.gt(0.0))  # [1/s]
+    specific_heat: float = field(converter=float, validator=validators.gt(0.0))  # C [J/(kg K)]
+    taylor_quinney: float = field(default=1.0, converter=float, validator=[validators.ge(0.0), validators.le(1.0)])
+
+    @classmethod
+    def low_strength_4340_steel(cls, **overrides) -> "JohnsonCook":
+        """The paper's low-strength 4340 steel (section 4.2; spec/axisymmetric-solids.md)."""
+        values = dict(
+            eos=LinearBulk(bulk_modulus=169.1e9, reference_density=7830.0),
+            shear_modulus=82.9e9, yield_stress=792e6, hardening_modulus=510e6, hardening_exponent=0.26,
+            strain_rate_coefficient=0.014, thermal_exponent=1.03, room_temperature=293.0,
+            melt_temperature=1293.0, reference_strain_rate=1.0, specific_heat=460.0,
+        )
+        values.update(overrides)
+        return cls(**values)
+
+    @property
+    def reads(self):
+        return frozenset({"density", *self.evolves})
+
+    @property
+    def evolves(self):
+        """Internal variables advanced in time: they need initial values."""
+        return frozenset({"deviatoric_stress", "plastic_strain", "temperature", "plastic_work"})
+
+    def flow_stress(self, plastic_strain, strain_rate, temperature) -> np.ndarray:
+        """sigma_Y (eq. 3.7), with the clamps of the class docstring."""
+        return flow_stress_johnson_cook(self, plastic_strain, strain_rate, temperature)
+
+    def wave_speed(self, density) -> np.ndarray:
+        return np.sqrt((self.eos.bulk_modulus + 4.0 / 3.0 * self.shear_modulus) / density)
+
+    def update(self, state, kinematics, dt):
+        state.pressure[...] = self.eos.pressure(state.density)
+        state.sound_speed[...] = self.wave_speed(state.density)
+        if kinematics is None or dt == 0.0:
+            return
+        self.return_map(state, kinematics.full_velocity_gradient, dt)
+
+    def return_map(self, state, full_velocity_gradient, dt) -> None:
+        """Steps 1-4 of the class docstring on the state's tensors, in place."""
+        gradient = np.asarray(full_velocity_gradient)
+        strain_rate = 0.5 * (gradient + np.swapaxes(gradient, 1, 2))
+        spin = 0.5 * (gradient - np.swapaxes(gradient, 1, 2))
+        identity = np.eye(3)
+        deviatoric_rate = strain_rate - np.trace(strain_rate, axis1=1, axis2=2)[:, None, None] / 3.0 * identity
+        rotation = np.linalg.solve(identity - 0.5 * dt * spin, identity + 0.5 * dt * spin)
+        stress = state.deviatoric_stress
+        trial = rotation @ stress @ np.swapaxes(rotation, 1, 2) + 2.0 * self.shear_modulus * dt * deviatoric_rate
+        equivalent = np.sqrt(1.5 * np.einsum("nij,nij->n", trial, trial))
+        rate = np.sqrt(2.0 / 3.0 * np.einsum("nij,nij->n", deviatoric_rate, deviatoric_rate))
+        yield_stress = self.flow_stress(state.plastic_strain, rate, state.temperature)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.where(equivalent > yield_stress, yield_stress / equivalent, 1.0)
+        stress[...] = scale[:, None, None] * trial
+        increment = (1.0 - scale) * equivalent / (3.0 * self.shear_modulus)
+        state.plastic_strain[...] += increment
+        work = yield_stress * increment / state.density  # per unit mass
+        state.plastic_work[...] += work
+        state.temperature[...] += self.taylor_quinney * work / self.specific_heat
+
+
+def flow_stress_johnson_cook(material, plastic_strain, strain_rate, temperature):
+    """(A + B eps_p**n)(1 + C ln(max(rate / rate_0, 1)))(1 - T*^m), T* clamped to [0, 1]."""
+    hardening = material.yield_stress + material.hardening_modulus * np.power(plastic_strain, material.hardening_exponent)
+    rate_factor = 1.0 + material.strain_rate_coefficient * np.log(np.maximum(strain_rate / material.reference_strain_rate, 1.0))
+    homologous = np.clip(
+        (temperature - material.room_temperature) / (material.melt_temperature - material.room_temperature), 0.0, 1.0
+    )
+    return hardening * rate_factor * (1.0 - homologous**material.thermal_exponent)

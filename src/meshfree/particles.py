@@ -1,7 +1,8 @@
 """Per-particle state: named arrays, holding only the fields a scene needs.
 
 Every field has a spelled-out name and a kind that fixes its shape per particle: a
-``scalar`` is ``(n,)``, a ``vector`` is ``(n, dim)``. Components declare the fields they read
+``scalar`` is ``(n,)``, a ``vector`` is ``(n, dim)``, a ``tensor`` is ``(n, 3, 3)`` (the
+physical tensor; in axisymmetric geometry the axes are R, Z, theta). Components declare the fields they read
 and write; `Simulation` allocates exactly their union (`ParticleState.allocate`). A
 component that needs a field of its own registers its kind with `register_field`.
 
@@ -35,13 +36,17 @@ FIELD_KINDS: dict[str, str | int] = {
     "sound_speed": "scalar",  # c [m/s]
     "specific_energy": "scalar",  # e [J/kg]
     "smoothing_length": "scalar",  # h [m]
+    "deviatoric_stress": "tensor",  # S [Pa], (n, 3, 3), traceless
+    "plastic_strain": "scalar",  # effective plastic strain [-]
+    "temperature": "scalar",  # T [K]
+    "plastic_work": "scalar",  # plastic work per unit mass [J/kg]
 }
 
 
 def register_field(name: str, kind: str | int) -> None:
     """Declare a new per-particle field (for a component that brings its own)."""
-    if not (kind in ("scalar", "vector") or (isinstance(kind, int) and kind > 0)):
-        raise ValueError(f"field kind must be 'scalar', 'vector' or a positive int, got {kind!r}")
+    if not (kind in ("scalar", "vector", "tensor") or (isinstance(kind, int) and kind > 0)):
+        raise ValueError(f"field kind must be 'scalar', 'vector', 'tensor' or a positive int, got {kind!r}")
     known = FIELD_KINDS.get(name)
     if known is not None and known != kind:
         raise ValueError(f"field {name!r} is already registered as {known!r}, not {kind!r}")
@@ -56,6 +61,8 @@ def field_shape(name: str, particle_count: int, dim: int) -> tuple[int, ...]:
         return (particle_count,)
     if kind == "vector":
         return (particle_count, dim)
+    if kind == "tensor":
+        return (particle_count, 3, 3)
     return (particle_count, int(kind))
 
 

@@ -1,0 +1,166 @@
+"""The Johnson-Cook material update alone, against closed-form elastic-plastic answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import meshfree as mf
+from meshfree.particles import ParticleState
+
+MU = 80e9
+
+
+def _material(**overrides):
+    values = dict(
+        eos=mf.eos.LinearBulk(bulk_modulus=160e9, reference_density=7800.0), shear_modulus=MU,
+        yield_stress=800e6, hardening_modulus=0.0, hardening_exponent=1.0, strain_rate_coefficient=0.0,
+        thermal_exponent=1.0, melt_temperature=1800.0, specific_heat=460.0,
+        taylor_quinney=0.0,  # isothermal, so that the closed forms hold
+    )
+    values.update(overrides)
+    return mf.materials.JohnsonCook(**values)
+
+
+def _state(n=1, temperature=293.0):
+    state = ParticleState.allocate(
+        {"density", "pressure", "sound_speed", "deviatoric_stress", "plastic_strain", "temperature", "plastic_work"},
+        particle_count=n, dim=2,
+    )
+    state.fill({"density": 7800.0, "temperature": temperature})
+    return state
+
+
+def _drive(material, state, gradient, dt, steps):
+    gradient = np.broadcast_to(gradient, (state.particle_count, 3, 3))
+    for _ in range(steps):
+        material.return_map(state, gradient, dt)
+
+
+def _equivalent(stress):
+    return np.sqrt(1.5 * np.einsum("nij,nij->n", stress, stress))
+
+
+def test_uniaxial_strain_follows_the_closed_form():
+    """D = diag(e', 0, 0): elastic S_xx = 4/3 mu e, S_eq = 2 mu e until yield; then S_eq = A
+    and eps_p = 2/3 e - A / (3 mu) (perfect plasticity)."""
+    material, state = _material(), _state()
+    rate, dt = 1e3, 1e-8
+    gradient = np.diag([rate, 0.0, 0.0])
+    yield_strain = 800e6 / (2 * MU)
+    steps_elastic = int(0.5 * yield_strain / (rate * dt))
+    _drive(material, state, gradient, dt, steps_elastic)
+    strain = steps_elastic * rate * dt
+    assert state.deviatoric_stress[0, 0, 0] == pytest.approx(4 / 3 * MU * strain, rel=1e-12)
+    assert state.deviatoric_stress[0, 1, 1] == pytest.approx(-2 / 3 * MU * strain, rel=1e-12)
+    assert state.plastic_strain[0] == 0.0
+    _drive(material, state, gradient, dt, 3 * steps_elastic)
+    strain = 4 * steps_elastic * rate * dt
+    assert _equivalent(state.deviatoric_stress)[0] == pytest.approx(800e6, rel=1e-12)
+    assert state.plastic_strain[0] == pytest.approx(2 / 3 * strain - 800e6 / (3 * MU), rel=1e-9)
+
+
+def test_pure_shear_follows_the_closed_form():
+    """D_xy = g'/2, no spin: S_xy = mu g elastically, then sqrt(3) S_xy = A."""
+    material, state = _material(), _state()
+    rate, dt = 1e3, 1e-8
+    gradient = np.array([[0.0, 0.5 * rate, 0.0], [0.5 * rate, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    _drive(material, state, gradient, dt, 100)
+    assert state.deviatoric_stress[0, 0, 1] == pytest.approx(MU * 100 * rate * dt, rel=1e-12)
+    _drive(material, state, gradient, dt, 2000)
+    assert state.deviatoric_stress[0, 0, 1] == pytest.approx(800e6 / np.sqrt(3), rel=1e-12)
+    shear = 2100 * rate * dt
+    assert state.plastic_strain[0] == pytest.approx((shear - 800e6 / (np.sqrt(3) * MU)) / np.sqrt(3), rel=1e-9)
+
+
+def test_linear_hardening_matches_the_integrated_answer():
+    """sigma_Y = A + B eps_p in uniaxial strain: d eps_p = (2/3 de) / (1 + B / (3 mu)) after yield
+    (the explicit return lags by one step, O(dt))."""
+    material, state = _material(hardening_modulus=2e9, hardening_exponent=1.0), _state()
+    rate, dt, steps = 1e3, 1e-8, 3000
+    _drive(material, state, np.diag([rate, 0.0, 0.0]), dt, steps)
+    strain = steps * rate * dt
+    expected = (2 / 3 * strain - 800e6 / (3 * MU)) / (1 + 2e9 / (3 * MU))
+    assert state.plastic_strain[0] == pytest.approx(expected, rel=2e-3)
+
+
+@st.composite
+def _strain_path(draw):
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    n = draw(st.integers(1, 20))
+    gradient = rng.standard_normal((n, 3, 3)) * draw(st.floats(1.0, 1e5))
+    dt = draw(st.floats(1e-9, 1e-6))
+    steps = draw(st.integers(1, 30))
+    temperature = rng.uniform(293.0, 1500.0, n)
+    return gradient, dt, steps, temperature
+
+
+@settings(max_examples=60)
+@given(path=_strain_path())
+def test_yield_surface_is_never_exceeded_and_plastic_strain_never_decreases(path):
+    gradient, dt, steps, temperature = path
+    material = mf.materials.JohnsonCook.low_strength_4340_steel()
+    state = _state(gradient.shape[0], temperature)
+    for _ in range(steps):
+        before = state.plastic_strain.copy()
+        strain_rate = 0.5 * (gradient + np.swapaxes(gradient, 1, 2))
+        deviatoric = strain_rate - np.trace(strain_rate, axis1=1, axis2=2)[:, None, None] / 3 * np.eye(3)
+        rate = np.sqrt(2 / 3 * np.einsum("nij,nij->n", deviatoric, deviatoric))
+        surface = material.flow_stress(state.plastic_strain, rate, state.temperature)
+        material.return_map(state, gradient, dt)
+        assert np.all(_equivalent(state.deviatoric_stress) <= surface * (1 + 1e-12))
+        assert np.all(state.plastic_strain >= before)
+        np.testing.assert_allclose(np.trace(state.deviatoric_stress, axis1=1, axis2=2), 0.0, atol=1e-6)
+
+
+def test_rigid_rotation_leaves_the_invariants_unchanged():
+    """A stressed state spun through a quarter turn: J2 and det(S) are unchanged and the
+    tensor is rotated (objectivity of the Hughes-Winget integration of the Jaumann rate)."""
+    material, state = _material(), _state()
+    state.deviatoric_stress[0] = np.array([[300e6, 100e6, 0.0], [100e6, -100e6, 50e6], [0.0, 50e6, -200e6]])
+    start = state.deviatoric_stress[0].copy()
+    omega, steps = 1e4, 500
+    dt = 0.5 * np.pi / omega / steps
+    spin = np.array([[0.0, -omega, 0.0], [omega, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    _drive(material, state, spin, dt, steps)
+    final = state.deviatoric_stress[0]
+    assert _equivalent(final[None])[0] == pytest.approx(_equivalent(start[None])[0], rel=1e-12)
+    assert np.linalg.det(final) == pytest.approx(np.linalg.det(start), rel=1e-10)
+    assert state.plastic_strain[0] == 0.0
+    # The rotation is rigid: the principal values are those of the start.
+    np.testing.assert_allclose(np.linalg.eigvalsh(final), np.linalg.eigvalsh(start), rtol=1e-10)
+
+
+def test_adiabatic_heating_equals_the_plastic_work():
+    material = _material(hardening_modulus=500e6, hardening_exponent=0.3, strain_rate_coefficient=0.014, taylor_quinney=1.0)
+    state = _state(3)
+    gradient = np.diag([2e4, -1e4, -1e4])
+    _drive(material, state, gradient, 1e-8, 4000)
+    assert state.plastic_strain.min() > 0.5
+    assert np.allclose(state.temperature - 293.0, state.plastic_work / 460.0, rtol=1e-12)
+    # The plastic work per unit mass is the integral of sigma_Y d eps_p / rho, bounded by the
+    # flow stress at the start and at the end of the path.
+    lower = 800e6 * state.plastic_strain / 7800.0
+    assert np.all(state.plastic_work > lower)
+
+
+def test_flow_stress_rises_with_strain_and_rate_and_falls_with_temperature():
+    steel = mf.materials.JohnsonCook.low_strength_4340_steel()
+    flow = lambda e, r, t: float(steel.flow_stress(np.array([e]), np.array([r]), np.array([t]))[0])
+    assert flow(0.0, 1.0, 293.0) == pytest.approx(792e6)
+    assert flow(0.5, 1.0, 293.0) > flow(0.1, 1.0, 293.0)
+    assert flow(0.1, 1e4, 293.0) > flow(0.1, 1.0, 293.0)
+    assert flow(0.1, 0.01, 293.0) == flow(0.1, 1.0, 293.0)  # rates below the reference clamp
+    assert flow(0.1, 1.0, 600.0) < flow(0.1, 1.0, 293.0)
+    assert flow(0.1, 1.0, 1293.0) == 0.0 and flow(0.1, 1.0, 2000.0) == 0.0  # T* clamped to 1
+    assert flow(0.1, 1.0, 200.0) == flow(0.1, 1.0, 293.0)  # T* clamped to 0
+
+
+def test_material_parameters_are_validated():
+    with pytest.raises(ValueError, match="melt_temperature=200.0 K must exceed room_temperature=293.0 K"):
+        mf.materials.JohnsonCook.low_strength_4340_steel(melt_temperature=200.0)
+    with pytest.raises(ValueError, match="shear_modulus"):
+        mf.materials.JohnsonCook.low_strength_4340_steel(shear_modulus=-1.0)
