@@ -113,7 +113,8 @@ def test_yield_surface_is_never_exceeded_and_plastic_strain_never_decreases(path
         material.return_map(state, gradient, dt)
         assert np.all(_equivalent(state.deviatoric_stress) <= surface * (1 + 1e-12))
         assert np.all(state.plastic_strain >= before)
-        np.testing.assert_allclose(np.trace(state.deviatoric_stress, axis1=1, axis2=2), 0.0, atol=1e-6)
+        scale = max(np.abs(state.deviatoric_stress).max(), 1.0)
+        np.testing.assert_allclose(np.trace(state.deviatoric_stress, axis1=1, axis2=2), 0.0, atol=1e-13 * scale)
 
 
 def test_rigid_rotation_leaves_the_invariants_unchanged():

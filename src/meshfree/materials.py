@@ -186,6 +186,8 @@ class JohnsonCook(Material):
         rotation = np.linalg.solve(identity - 0.5 * dt * spin, identity + 0.5 * dt * spin)
         stress = state.deviatoric_stress
         trial = rotation @ stress @ np.swapaxes(rotation, 1, 2) + 2.0 * self.shear_modulus * dt * deviatoric_rate
+        # Remove the round-off trace, so that S stays deviatoric over millions of steps.
+        trial -= np.trace(trial, axis1=1, axis2=2)[:, None, None] / 3.0 * identity
         equivalent = np.sqrt(1.5 * np.einsum("nij,nij->n", trial, trial))
         rate = np.sqrt(2.0 / 3.0 * np.einsum("nij,nij->n", deviatoric_rate, deviatoric_rate))
         yield_stress = self.flow_stress(state.plastic_strain, rate, state.temperature)
