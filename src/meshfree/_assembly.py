@@ -331,3 +331,36 @@ def monaghan_viscosity(points, velocity, density, sound_speed, smoothing_length,
                 work += (velocity[i, a] - velocity[j, a]) * grad
             energy_rate[i] += 0.5 * m_j * pi_ij * work
     return acceleration, energy_rate
+
+
+@numba.njit(cache=True, parallel=True)
+def colour_gradient(points, offsets, indices, pair_q, pair_dw, smoothing_length, weights, sigma, real_count):
+    """c_i = -sum_j weights_j grad_i W_ij over the stored pairs, and, per particle, how far its
+    farthest neighbour lies beyond it along c_i (see `meshfree.boundaries.surface_normals`)."""
+    dim = points.shape[1]
+    colour = np.zeros((real_count, dim))
+    beyond = np.full(real_count, -np.inf)
+    for i in numba.prange(real_count):
+        h = smoothing_length[i]
+        scale = sigma / h ** (dim + 1)
+        for p in range(offsets[i], offsets[i + 1]):
+            q = pair_q[p]
+            if q <= 0.0:
+                continue
+            j = indices[p]
+            factor = -weights[j] * scale * pair_dw[p] / (q * h)
+            for a in range(dim):
+                colour[i, a] += factor * (points[i, a] - points[j, a])
+        norm = 0.0
+        for a in range(dim):
+            norm += colour[i, a] * colour[i, a]
+        norm = np.sqrt(norm)
+        if norm == 0.0:
+            continue
+        for p in range(offsets[i], offsets[i + 1]):
+            j = indices[p]
+            projection = 0.0
+            for a in range(dim):
+                projection += (points[j, a] - points[i, a]) * colour[i, a] / norm
+            beyond[i] = max(beyond[i], projection)
+    return colour, beyond

@@ -9,7 +9,8 @@ With ``sigma = -P I + S`` and every spatial derivative from the basis builder:
 
 ``div U`` carries the geometry's curvature terms and their limits on the axis (see
 `meshfree.geometry`). For an isotropic stress the hoop terms of ``div sigma`` cancel, so a gas
-(no deviatoric stress) has ``rho dU/dt = -grad P`` in every geometry.
+(no deviatoric stress) has ``rho dU/dt = -grad P`` in every geometry; the deviatoric stress
+enters wherever the material carries one.
 """
 
 from __future__ import annotations
@@ -88,6 +89,10 @@ class BalanceLaws:
         rates = {"density": -state.density * kinematics.divergence}
         if self.energy:
             energy_rate = -state.pressure / state.density * kinematics.divergence + viscous_heating
+            if "deviatoric_stress" in state:
+                full = kinematics.full_velocity_gradient
+                strain_rate = 0.5 * (full + np.swapaxes(full, 1, 2))
+                energy_rate = energy_rate + np.einsum("nij,nij->n", state.deviatoric_stress, strain_rate) / state.density
             if self.heat_conduction is not None:
                 energy_rate = energy_rate + self._conduction(state, derivatives, geometry, kinematics)
             rates["specific_energy"] = energy_rate
@@ -103,6 +108,22 @@ class BalanceLaws:
         flux_gradient = derivatives.vector_gradient(flux)
         return geometry.divergence(flux, flux_gradient, state.position, kinematics.on_axis) / state.density
 
-    def acceleration(self, state, derivatives, viscous_acceleration) -> np.ndarray:
-        """dU/dt = div sigma / rho (eqs. 3.2-3.3); for an isotropic stress -grad P / rho."""
-        return -derivatives.gradient(state.pressure) / state.density[:, None] + viscous_acceleration
+    def stress(self, state) -> np.ndarray:
+        """The Cauchy stress sigma = -P I + S as (n, 3, 3)."""
+        return state.deviatoric_stress - state.pressure[:, None, None] * np.eye(3)
+
+    def acceleration(self, state, derivatives, geometry, on_axis, viscous_acceleration, adjust_stress=None) -> np.ndarray:
+        """dU/dt = div sigma / rho (eqs. 3.2-3.3).
+
+        A gas (no deviatoric stress) takes -grad P / rho, the hoop terms of an isotropic stress
+        cancelling. A solid takes the divergence of the full stress, after the boundaries have
+        adjusted a copy of it (``adjust_stress(stress)``, e.g. zero traction on free surfaces).
+        """
+        if "deviatoric_stress" not in state:
+            return -derivatives.gradient(state.pressure) / state.density[:, None] + viscous_acceleration
+        stress = self.stress(state)
+        if adjust_stress is not None:
+            adjust_stress(stress)
+        gradient = derivatives.tensor_gradient(stress)
+        divergence = geometry.stress_divergence(stress, gradient, state.position, on_axis)
+        return divergence / state.density[:, None] + viscous_acceleration

@@ -123,6 +123,11 @@ class Operators:
     #: Particles whose shape functions came from the fallback builder (opt-in).
     fallback_particles: np.ndarray = field(factory=lambda: np.empty(0, dtype=np.int64), repr=_array_repr)
     fallback_basis: str | None = None
+    #: Per pair: q = |x_j - x_i| / h_i and the kernel profile w(q) and dw/dq, kept so that
+    #: kernel sums over the same pairs (averages, colour gradients) need no second evaluation.
+    pair_q: np.ndarray | None = field(default=None, repr=_array_repr)
+    pair_w: np.ndarray | None = field(default=None, repr=_array_repr)
+    pair_dw: np.ndarray | None = field(default=None, repr=_array_repr)
 
     @property
     def particle_count(self) -> int:
@@ -263,7 +268,10 @@ class BasisBuilder(abc.ABC):
         targets = np.arange(points.shape[0] - support_only, dtype=np.int64)
         cloud = _Cloud(points, volumes, h, neighbors, w, dw_over_q, d2w, rows, targets)
         extra = self._fill_weights(cloud, weights)
-        return Operators(basis=self.name, dim=dim, derivatives=wanted, neighbors=neighbors, weights=weights, **extra)
+        return Operators(
+            basis=self.name, dim=dim, derivatives=wanted, neighbors=neighbors, weights=weights,
+            pair_q=q, pair_w=w, pair_dw=dw, **extra,
+        )
 
     def _validated_derivatives(self, derivatives) -> tuple[str, ...]:
         if derivatives is None:

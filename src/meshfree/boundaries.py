@@ -7,25 +7,41 @@ component.
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 from attrs import frozen
 
+from . import _assembly
+
 from .components import Component
 
-__all__ = ["Boundary", "SymmetryAxis"]
+__all__ = ["Boundary", "SymmetryAxis", "TractionFree", "RigidAnvil", "surface_normals"]
 
 
 @frozen(kw_only=True)
 class Boundary(Component):
     """1. ``reads``/``writes``: the fields used. 2. ``constrain_velocity(state, on_axis)``:
-    essential conditions on the velocity, after each kick. 3. ``after_step(state, on_axis)``:
-    anything at the end of a step (contact, release)."""
+    essential conditions on the velocity, after each kick. 3. ``adjust_stress(state, stress,
+    derivatives, on_axis)``: natural conditions on the copy of the stress used for its
+    divergence. 4. ``after_step(state, on_axis)``: anything at the end of a step (contact,
+    release)."""
+
+    #: Fields the boundary sets itself at time 0 (no initial value needed).
+    provides: ClassVar[frozenset[str]] = frozenset()
+
+    def initialise(self, state, on_axis) -> None:
+        """Set the fields in ``provides`` at time 0 (default: none)."""
 
     def constrain_velocity(self, state, on_axis) -> None:
         """Essential velocity conditions (default: none)."""
 
     def after_step(self, state, on_axis) -> None:
         """End-of-step adjustments (default: none)."""
+
+    def adjust_stress(self, state, stress, derivatives, on_axis) -> None:
+        """Change the copy of the (n, 3, 3) Cauchy stress whose divergence drives the
+        momentum balance (default: none)."""
 
 
 @frozen(kw_only=True)
@@ -55,3 +71,115 @@ class SymmetryAxis(Boundary):
 
     def after_step(self, state, on_axis):
         self.constrain_velocity(state, on_axis)
+
+
+def surface_normals(state, derivatives, geometry, threshold: float = 0.25):
+    """Outward unit normals of the free-surface particles and the mask of those particles.
+
+    The colour gradient ``c_i = -sum_j V_j grad_i W_ij`` (implementer-notes 3.10) vanishes
+    inside a full support and points out of the body near its surface. A particle is on the
+    surface where ``h |c_i|`` exceeds ``threshold`` (0.54 on a flat surface of the paper's
+    lattice, 0.37 one spacing inside, 0.10 two spacings inside) and no neighbour lies more
+    than three quarters of a spacing beyond it along ``c_i`` (which excludes the rows just
+    inside, whose surface neighbours lie a whole spacing beyond).
+    ``V_j`` are planar-equivalent volumes ``D_j**d`` (a ring volume divided by its
+    perimeter), so that the ring weights do not tilt the normals outward. Mirror particles at
+    a symmetry axis take part, so the axis is not taken for a surface.
+    """
+    cloud = derivatives.cloud
+    operators = derivatives.operators
+    neighbors = operators.neighbors
+    spacing = geometry.particle_spacing(state.position, state.mass / state.density)
+    colour, beyond = _assembly.colour_gradient(
+        cloud.points, neighbors.offsets, neighbors.indices, operators.pair_q, operators.pair_dw,
+        cloud.smoothing_length, cloud.scalars(spacing**geometry.dim),
+        derivatives.builder.kernel.normalisation(geometry.dim), cloud.real_count,
+    )
+    magnitude = np.linalg.norm(colour, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        direction = np.where(magnitude[:, None] > 0.0, colour / magnitude[:, None], 0.0)
+    surface = (magnitude * state.smoothing_length > threshold) & (beyond < 0.75 * spacing)
+    normals = np.where(surface[:, None], direction, 0.0)
+    return normals, surface
+
+
+@frozen(kw_only=True)
+class TractionFree(Boundary):
+    """Traction-free surfaces (Batra & Zhang 2008, section 3; implementer-notes 3.10).
+
+    Surface particles and their outward normals n are found at every step from the current
+    positions (`surface_normals`); on the copy of the stress used for its divergence, the
+    in-plane block becomes ``P sigma P`` with ``P = I - n n``, which zeroes the normal and
+    the shear traction (in 2-D: ``sigma <- (t.sigma.t) t t``); sigma_theta_theta is kept.
+    Particles in contact with an anvil are left to it.
+    """
+
+    threshold: float = 0.25
+
+    @property
+    def reads(self):
+        return frozenset({"position", "mass", "density", "smoothing_length"})
+
+    @property
+    def writes(self):
+        return frozenset()
+
+    def adjust_stress(self, state, stress, derivatives, on_axis):
+        geometry = derivatives.geometry
+        normals, surface = surface_normals(state, derivatives, geometry, self.threshold)
+        if "in_contact" in state:
+            surface &= state.in_contact < 0.5
+        if not surface.any():
+            return
+        dim = geometry.dim
+        projector = np.eye(dim) - normals[surface, :, None] * normals[surface, None, :]
+        block = stress[surface, :dim, :dim]
+        stress[surface, :dim, :dim] = projector @ block @ projector
+
+
+@frozen(kw_only=True)
+class RigidAnvil(Boundary):
+    """A rigid, smooth, immovable plane ``x_axis = position`` below the body
+    (Batra & Zhang 2008, section 3; implementer-notes 3.10).
+
+    Particles on it are in contact: their velocity along ``axis`` is zero, and the shear
+    stress on the plane vanishes (no friction). A contact particle whose normal stress turns
+    tensile is released and becomes traction free; a particle that reaches the plane again
+    while moving toward it is put back on it at rest along ``axis`` and is in contact again.
+    ``in_contact`` (1 or 0 per particle) records the state.
+    """
+
+    axis: int = 1
+    position: float = 0.0
+    provides = frozenset({"in_contact"})
+
+    @property
+    def reads(self):
+        return frozenset({"position", "velocity", "in_contact", "smoothing_length"})
+
+    @property
+    def writes(self):
+        return frozenset({"position", "velocity", "in_contact"})
+
+    def initialise(self, state, on_axis):
+        state.in_contact[...] = state.position[:, self.axis] <= self.position + 1e-9 * state.smoothing_length
+
+    def constrain_velocity(self, state, on_axis):
+        contact = state.in_contact > 0.5
+        state.velocity[contact, self.axis] = 0.0
+
+    def adjust_stress(self, state, stress, derivatives, on_axis):
+        contact = state.in_contact > 0.5
+        for other in range(derivatives.geometry.dim):
+            if other != self.axis:
+                stress[contact, self.axis, other] = 0.0
+                stress[contact, other, self.axis] = 0.0
+
+    def after_step(self, state, on_axis):
+        normal_stress = state.deviatoric_stress[:, self.axis, self.axis] - state.pressure
+        contact = state.in_contact > 0.5
+        state.in_contact[contact & (normal_stress > 0.0)] = 0.0
+        back = (state.position[:, self.axis] <= self.position) & (state.velocity[:, self.axis] < 0.0)
+        state.position[back, self.axis] = self.position
+        state.velocity[back, self.axis] = 0.0
+        state.in_contact[back] = 1.0

@@ -4,6 +4,7 @@
 - ``meshfree demo``: the basis functions at work: observed convergence orders of MSPH, CSPM
   and SPH on a smooth field, and the cost of building them on the paper's rod lattice.
 - ``meshfree noh``: the cylindrical Noh problem against its exact solution.
+- ``meshfree taylor``: the Taylor impact test against the paper, LS-DYNA and the experiment.
 """
 
 from __future__ import annotations
@@ -143,6 +144,44 @@ def _noh(arguments) -> int:
     return 0
 
 
+def _taylor(arguments) -> int:
+    import json
+
+    from .problems import taylor
+    from .simulation import SimulationUnstable
+
+    output = Path(arguments.output)
+    output.mkdir(parents=True, exist_ok=True)
+    try:
+        simulation, summary, history, snapshots = taylor.run(
+            test=arguments.test, radial_particles=arguments.radial_particles,
+            smoothing_ratio=arguments.smoothing_ratio, a_cs=arguments.a_cs, basis=arguments.basis,
+            end_time=None if arguments.end_time is None else arguments.end_time,
+            progress=not arguments.quiet, failure_directory=output,
+        )
+    except SimulationUnstable as error:
+        (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)}, indent=2) + "\n")
+        print(f"Taylor run stopped: {error}", file=sys.stderr)
+        return 1
+    paths = taylor.write_outputs(simulation, summary, history, snapshots, output)
+    energy = summary["energy"]
+    print(f"Taylor test {summary['test']}, {summary['basis'] if 'basis' in summary else arguments.basis.upper()}, "
+          f"{summary['particles']} particles, {summary['steps']} steps to {summary['end_time_us']:.1f} us, "
+          f"{summary['wall_seconds']:.1f} s ({summary['particle_steps_per_second']:.3g} particle-steps/s)\n")
+    if summary["test"] == 7:
+        print(taylor.comparison_table(summary))
+    else:
+        row = taylor.TEST_TABLE[summary["test"]]
+        print(f"final length {summary['final_length_mm']:.3f} mm (experiment {row['final_length_exp_mm']}), "
+              f"impact-face diameter {summary['impact_face_diameter_mm']:.3f} mm (experiment {row['impact_face_diameter_exp_mm']})")
+    print(f"\nundeformed length {summary['undeformed_length_mm']:.2f} mm; impact-face diameter {summary['impact_face_diameter_mm']:.3f} mm")
+    print(f"energy [J]: initial kinetic {energy['initial_kinetic_J']:.2f} -> kinetic {energy['kinetic_J']:.2f}, "
+          f"elastic {energy['elastic_J']:.2f}, plastic work {energy['plastic_work_J']:.2f} (heat {energy['heat_J']:.2f})")
+    print(f"mass {summary['mass_start_kg']:.12g} -> {summary['mass_end_kg']:.12g} kg")
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="meshfree", description="Meshless particle methods: MSPH, CSPM, SPH.")
     parser.add_argument("--version", action="version", version=f"meshfree {__version__}")
@@ -167,6 +206,17 @@ def build_parser() -> argparse.ArgumentParser:
     noh.add_argument("--output", default="output/noh", metavar="DIR")
     noh.add_argument("--quiet", action="store_true", help="no progress bar")
     noh.set_defaults(run=_noh)
+    taylor = commands.add_parser("taylor", help="the Taylor impact test of a steel rod on a rigid anvil")
+    taylor.add_argument("--test", type=int, default=7, choices=range(1, 13), metavar="K", help="House-Lewis test 1-12")
+    taylor.add_argument("--radial-particles", type=int, default=20, metavar="N")
+    taylor.add_argument("--smoothing-ratio", type=float, default=1.5, metavar="X", help="h / spacing")
+    taylor.add_argument("--a-cs", type=float, default=0.3, metavar="A")
+    taylor.add_argument("--basis", choices=("msph", "cspm", "sph"), default="msph")
+    taylor.add_argument("--end-time", type=float, default=None, metavar="T",
+                        help="seconds; default: until the plastic work has stopped growing (at most 150 us)")
+    taylor.add_argument("--output", default="output/taylor", metavar="DIR")
+    taylor.add_argument("--quiet", action="store_true", help="no progress bar")
+    taylor.set_defaults(run=_taylor)
     return parser
 
 

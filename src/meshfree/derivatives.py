@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from attrs import frozen
 
-from .basis import SPH, BasisBuilder, Operators
+from . import _assembly
+from .basis import BasisBuilder, Operators
 
 __all__ = ["MirroredCloud", "mirrored_cloud", "Derivatives"]
 
@@ -30,6 +31,15 @@ class MirroredCloud:
 
     def scalars(self, values: np.ndarray) -> np.ndarray:
         return np.concatenate([values, values[self.sources]]) if self.sources.size else values
+
+    def tensors(self, values: np.ndarray) -> np.ndarray:
+        """Mirror images of (n, k, k) tensors: components with one radial index change sign."""
+        if not self.sources.size:
+            return values
+        images = values[self.sources].copy()
+        images[:, self.radial_axis, :] *= -1.0
+        images[:, :, self.radial_axis] *= -1.0
+        return np.concatenate([values, images])
 
     def vectors(self, values: np.ndarray) -> np.ndarray:
         if not self.sources.size:
@@ -62,14 +72,15 @@ def mirrored_cloud(points, volumes, smoothing_length, *, radial_axis, reach, on_
 class Derivatives:
     """Gradients and kernel averages of real-particle fields for one step."""
 
-    def __init__(self, builder: BasisBuilder, cloud: MirroredCloud):
+    def __init__(self, builder: BasisBuilder, cloud: MirroredCloud, geometry=None):
         self.builder = builder
         self.cloud = cloud
+        self.geometry = geometry
         self.operators: Operators = builder.operators(
             cloud.points, cloud.volumes, cloud.smoothing_length, derivatives=("gradient",),
             support_only=cloud.sources.size,
         )
-        self._shepard: Operators | None = None
+        self._shepard: np.ndarray | None = None
 
     def _real(self, values):
         return values[: self.cloud.real_count]
@@ -83,15 +94,25 @@ class Derivatives:
         gradient = self.operators.gradient(self.cloud.vectors(vectors))  # (N, b, a)
         return np.swapaxes(self._real(gradient), 1, 2)
 
+    def tensor_gradient(self, tensors: np.ndarray) -> np.ndarray:
+        """G[i, a, b, c] = d T_ab / d x_c of the in-plane (d x d) block of (n, 3, 3) tensors."""
+        dim = self.operators.dim
+        block = np.ascontiguousarray(tensors[:, :dim, :dim])
+        extended = self.cloud.tensors(block)
+        gradient = self._real(self.operators.gradient(extended.reshape(extended.shape[0], dim * dim)))  # (n, c, ab)
+        return np.moveaxis(gradient.reshape(-1, dim, dim, dim), 1, 3)
+
     def shepard_average(self, values: np.ndarray, *, vector: bool = False) -> np.ndarray:
-        """sum_j f_j W_ij V_j / sum_j W_ij V_j (the average of eq. 3.23), over (n,) or (n, k)."""
+        """sum_j f_j W_ij V_j / sum_j W_ij V_j (the average of eq. 3.23), over (n,) or (n, k),
+        from the kernel values the basis builder kept for these pairs."""
         if self._shepard is None:
-            self._shepard = SPH(kernel=self.builder.kernel).operators(
-                self.cloud.points, self.cloud.volumes, self.cloud.smoothing_length,
-                derivatives=("value",), neighbors=self.operators.neighbors, support_only=self.cloud.sources.size,
+            operators = self.operators
+            self._shepard = np.ascontiguousarray(
+                (self.cloud.volumes[operators.neighbors.indices] * operators.pair_w)[None, :]
             )
         extended = self.cloud.vectors(values) if vector else self.cloud.scalars(values)
         n_all = extended.shape[0]
         stacked = np.column_stack([extended.reshape(n_all, -1), np.ones(n_all)])
-        sums = self._real(self._shepard.value(stacked))
+        neighbors = self.operators.neighbors
+        sums = self._real(_assembly.apply_weights(neighbors.offsets, neighbors.indices, self._shepard, stacked)[:, 0, :])
         return (sums[:, :-1] / sums[:, -1:]).reshape(values.shape)

@@ -76,6 +76,12 @@ class Geometry(abc.ABC):
         axisymmetric geometries, whose axes are (R, Z, theta) and (r, theta, phi)."""
 
     @abc.abstractmethod
+    def stress_divergence(self, stress, stress_gradient, points, on_axis) -> np.ndarray:
+        """div sigma (n, d) from the physical (n, 3, 3) stress and the gradients
+        ``stress_gradient[i, a, b, c] = d sigma_ab / d x_c`` of its in-plane components, with
+        the hoop terms and their axis limits (eqs. 3.2-3.3)."""
+
+    @abc.abstractmethod
     def cell_volume(self, points, width) -> np.ndarray:
         """Volume of a cell of edge ``width`` (in every coordinate) centred at each point,
         clipped at the axis: the inverse of `particle_spacing`."""
@@ -152,6 +158,9 @@ class Planar(Geometry):
         full[:, : self.dim, : self.dim] = velocity_gradient
         return full
 
+    def stress_divergence(self, stress, stress_gradient, points, on_axis):
+        return np.einsum("nabb->na", stress_gradient)
+
 
 @frozen
 class _Radial(Geometry):
@@ -183,6 +192,15 @@ class _Radial(Geometry):
         if self.space_dimension == 3:
             full[:, 1, 1] = hoop
         return full
+
+    def stress_divergence(self, stress, stress_gradient, points, on_axis):
+        # (sigma_rr - sigma_tt)/r (+ (sigma_rr - sigma_pp)/r in spherical symmetry); the axis
+        # value is not needed, since U_R = 0 is imposed there.
+        hoop = stress[:, 0, 0] - stress[:, 2, 2]
+        if self.space_dimension == 3:
+            hoop = hoop + stress[:, 0, 0] - stress[:, 1, 1]
+        radius = np.where(on_axis, 1.0, points[:, 0])
+        return (stress_gradient[:, 0, 0, 0] + np.where(on_axis, 0.0, hoop / radius))[:, None]
 
     def cell_volume(self, points, width):
         radius, k = points[:, 0], self.space_dimension
@@ -240,6 +258,30 @@ class Axisymmetric(Geometry):
         full[:, 2, 2] = _hoop_ratio(velocity[:, 0], points[:, 0], velocity_gradient[:, 0, 0], on_axis)
         return full
 
+    def stress_divergence(self, stress, stress_gradient, points, on_axis):
+        """R: d s_RR/dR + d s_RZ/dZ + (s_RR - s_tt)/R;  Z: d s_RZ/dR + d s_ZZ/dZ + s_RZ/R,
+        with s_RZ/R -> d s_RZ/dR on the axis (paper after eq. 3.4); the radial component is
+        not needed on the axis, where U_R = 0 is imposed."""
+        radius = np.where(on_axis, 1.0, points[:, 0])
+        radial = stress_gradient[:, 0, 0, 0] + stress_gradient[:, 0, 1, 1]
+        radial = radial + np.where(on_axis, 0.0, (stress[:, 0, 0] - stress[:, 2, 2]) / radius)
+        axial = stress_gradient[:, 1, 0, 0] + stress_gradient[:, 1, 1, 1]
+        axial = axial + np.where(on_axis, stress_gradient[:, 0, 1, 0], stress[:, 0, 1] / radius)
+        return np.column_stack([radial, axial])
+
     def cell_volume(self, points, width):
         radius = points[:, 0]
         return math.pi * ((radius + 0.5 * width) ** 2 - np.maximum(radius - 0.5 * width, 0.0) ** 2) * width
+
+    def particle_spacing(self, points, volumes):
+        """Closed forms of ``cell_volume(x, D) = V``: ``D = sqrt(V / (2 pi R))`` for a full
+        annulus (R >= D/2), ``D = (4 V / pi)**(1/3)`` for a disc on the axis; the bisection of
+        the base class for the cells in between."""
+        radius = points[:, 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            annulus = np.sqrt(volumes / (2.0 * math.pi * radius))
+        spacing = np.where(radius >= 0.5 * annulus, annulus, (4.0 * volumes / math.pi) ** (1.0 / 3.0))
+        between = ~(radius >= 0.5 * annulus) & (radius > 0.0)
+        if between.any():
+            spacing[between] = super().particle_spacing(points[between], volumes[between])
+        return spacing

@@ -183,7 +183,10 @@ class JohnsonCook(Material):
         spin = 0.5 * (gradient - np.swapaxes(gradient, 1, 2))
         identity = np.eye(3)
         deviatoric_rate = strain_rate - np.trace(strain_rate, axis1=1, axis2=2)[:, None, None] / 3.0 * identity
-        rotation = np.linalg.solve(identity - 0.5 * dt * spin, identity + 0.5 * dt * spin)
+        # (I - A)^-1 (I + A) for the skew A = dt W / 2, in closed form (Cayley):
+        # I + 2 (A + A A) / (1 + |a|^2), |a|^2 = A:A / 2.
+        half = 0.5 * dt * spin
+        rotation = identity + 2.0 * (half + half @ half) / (1.0 + 0.5 * np.einsum("nij,nij->n", half, half))[:, None, None]
         stress = state.deviatoric_stress
         trial = rotation @ stress @ np.swapaxes(rotation, 1, 2) + 2.0 * self.shear_modulus * dt * deviatoric_rate
         # Remove the round-off trace, so that S stays deviatoric over millions of steps.

@@ -40,6 +40,7 @@ FIELD_KINDS: dict[str, str | int] = {
     "plastic_strain": "scalar",  # effective plastic strain [-]
     "temperature": "scalar",  # T [K]
     "plastic_work": "scalar",  # plastic work per unit mass [J/kg]
+    "in_contact": "scalar",  # 1 where a particle touches a rigid anvil, else 0
 }
 
 

@@ -104,6 +104,8 @@ class Simulation:
         self.state = self._allocate_checked()
         self.material.initialise(self.state)
         self.prepare(self.state)
+        for boundary in self.boundaries:
+            boundary.initialise(self.state, self._on_axis)
         self._kinematics = self.balance.kinematics(self.state, self._derivatives, self.geometry, self._on_axis)
         self._viscous = self.balance.viscous_rates(self.state, self._derivatives, self.geometry)
         self.state.acceleration[...] = self.acceleration(self.state)
@@ -123,6 +125,8 @@ class Simulation:
     def _allocate_checked(self) -> ParticleState:
         problems: list[str] = []
         computed = set(self.material.writes) | set(self.balance.writes)
+        for boundary in self.boundaries:
+            computed |= set(boundary.provides)
         readers: dict[str, list[str]] = {}
         for role, component in self.components():
             for name in sorted(set(component.reads) | set(getattr(component, "evolves", ()))):
@@ -179,7 +183,7 @@ class Simulation:
             reach=self.basis.kernel.support * float(state.smoothing_length.max()),
             on_axis=self._on_axis,
         )
-        self._derivatives = Derivatives(self.basis, cloud)
+        self._derivatives = Derivatives(self.basis, cloud, self.geometry)
 
     def first_order_rates(self, state) -> dict:
         self._kinematics = self.balance.kinematics(state, self._derivatives, self.geometry, self._on_axis)
@@ -190,7 +194,13 @@ class Simulation:
         self.material.update(state, self._kinematics, dt)
 
     def acceleration(self, state) -> np.ndarray:
-        return self.balance.acceleration(state, self._derivatives, self._viscous[0])
+        return self.balance.acceleration(
+            state, self._derivatives, self.geometry, self._on_axis, self._viscous[0], self._adjust_stress
+        )
+
+    def _adjust_stress(self, stress) -> None:
+        for boundary in self.boundaries:
+            boundary.adjust_stress(self.state, stress, self._derivatives, self._on_axis)
 
     # ------------------------------------------------------------------ running
     def totals(self) -> dict[str, float]:
@@ -204,12 +214,24 @@ class Simulation:
         return totals
 
     def _first_problem(self, state):
+        # One sum per field is NaN or infinite if any entry is (or if it overflows, in which
+        # case the search below finds nothing and the state passes).
+        if not all(np.isfinite(values.sum()) for values in state.arrays.values()):
+            found = self._non_finite(state)
+            if found is not None:
+                return found
+        return self._non_physical(state)
+
+    def _non_finite(self, state):
         for name in sorted(state.arrays):
             values = state.arrays[name].reshape(state.particle_count, -1)
             bad = ~np.isfinite(values).all(axis=1)
             if bad.any():
                 particle = int(np.flatnonzero(bad)[0])
                 return particle, name, f"{values[particle].tolist()} is not finite"
+        return None
+
+    def _non_physical(self, state):
         bad = state.density <= 0.0
         if bad.any():
             particle = int(np.flatnonzero(bad)[0])
@@ -229,9 +251,11 @@ class Simulation:
         max_steps: int | None = None,
         progress: bool = True,
         callbacks: Sequence[Callable[["Simulation"], None]] = (),
+        stop_when: Callable[["Simulation"], bool] | None = None,
     ) -> ParticleState:
-        """Advance to ``end_time`` (or ``max_steps`` steps). ``callbacks`` are called after each
-        step with the simulation. Returns the state."""
+        """Advance to ``end_time`` (or ``max_steps`` steps, or until ``stop_when(simulation)``
+        is true after a step). ``callbacks`` are called after each step with the simulation.
+        Returns the state."""
         state = self.state
         if not (math.isfinite(end_time) and end_time > state.time):
             raise ValueError(f"end_time must be a finite time after t = {state.time}, got {end_time!r}")
@@ -271,6 +295,8 @@ class Simulation:
                     callback(self)
                 if bar is not None:
                     bar.update(dt)
+                if stop_when is not None and stop_when(self):
+                    break
         finally:
             if bar is not None:
                 bar.close()
@@ -288,5 +314,6 @@ def _progress_bar(enabled, start, end):
         file=sys.stderr,
         bar_format="{l_bar}{bar}| simulated {n:.4g} of {total:.4g} [{elapsed}<{remaining}]",
         desc="meshfree",
+        mininterval=1.0,
         leave=True,
     )
