@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import settings
+from hypothesis import assume, settings
 from hypothesis import strategies as st
 
 from meshfree.plugins import available
@@ -49,6 +49,8 @@ def clouds(draw, dims=(1, 2, 3)):
     projection = points @ normal
     keep = projection <= np.quantile(projection, draw(st.floats(0.6, 1.0)))
     keep &= rng.random(points.shape[0]) >= hole_fraction
+    # A cloud too small to hold a single full second-order support says nothing of the basis.
+    assume(int(keep.sum()) >= {1: 8, 2: 20, 3: 40}[dim])
     points = points[keep] + rng.uniform(-jitter, jitter, (int(keep.sum()), dim)) * spacing
     if ring:
         points[:, 0] -= points[:, 0].min()  # R >= 0, with particles on the axis
