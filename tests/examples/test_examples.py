@@ -30,3 +30,12 @@ def test_noh_example_composes_and_takes_steps():
     assert simulation.state.step == 2
     assert "deviatoric_stress" not in simulation.state and "temperature" not in simulation.state
     assert np.all(simulation.state.density >= 1.0)  # the gas only compresses at first
+
+
+def test_taylor_example_composes_and_takes_steps():
+    example = runpy.run_path(str(EXAMPLES / "solid" / "taylor_impact.py"))
+    simulation = example["build"](radial_particles=5, kernel=mf.kernels.WendlandC4())
+    simulation.run(1.0, max_steps=3, progress=False)
+    assert simulation.state.step == 3
+    assert "specific_energy" not in simulation.state  # an adiabatic solid carries no energy equation
+    assert simulation.state.plastic_strain.max() > 0.0  # the impact face yields at once at 181 m/s

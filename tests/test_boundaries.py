@@ -1,0 +1,67 @@
+"""Boundary conditions: surface detection, traction-free projection, anvil contact."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import meshfree as mf
+from meshfree.boundaries import RigidAnvil, TractionFree, surface_normals
+from meshfree.problems import taylor
+
+
+@pytest.fixture(scope="module")
+def coarse_rod():
+    return taylor.build(radial_particles=8)
+
+
+def test_surface_particles_and_normals_of_the_undeformed_rod(coarse_rod):
+    simulation = coarse_rod
+    state = simulation.state
+    normals, surface = surface_normals(state, simulation._derivatives, simulation.geometry)
+    r, z = state.position[:, 0], state.position[:, 1]
+    radius, length = r.max(), z.max()
+    outside = np.isclose(r, radius) | np.isclose(z, 0.0) | np.isclose(z, length)
+    np.testing.assert_array_equal(surface, outside)  # the axis, with its mirror, is no surface
+    mantle = np.isclose(r, radius) & (z > 0.2 * length) & (z < 0.8 * length)
+    np.testing.assert_allclose(normals[mantle], [[1.0, 0.0]] * int(mantle.sum()), atol=1e-10)
+    top = np.isclose(z, length) & (r < 0.5 * radius)
+    # Near the axis the planar-equivalent volume of the disc particle differs a little from its
+    # neighbours' (measured: up to 2 degrees of tilt on the 8-particle rod).
+    np.testing.assert_allclose(normals[top], [[0.0, 1.0]] * int(top.sum()), atol=0.05)
+
+
+def test_traction_free_projection_zeroes_the_surface_traction(coarse_rod):
+    simulation = coarse_rod
+    state = simulation.state
+    stress = np.tile(np.array([[3.0, 1.0, 0.0], [1.0, -2.0, 0.0], [0.0, 0.0, 5.0]]), (state.particle_count, 1, 1))
+    normals, surface = surface_normals(state, simulation._derivatives, simulation.geometry)
+    contact = state.in_contact > 0.5
+    TractionFree().adjust_stress(state, stress, simulation._derivatives, simulation._on_axis)
+    free = surface & ~contact
+    traction = np.einsum("nab,nb->na", stress[free, :2, :2], normals[free])
+    np.testing.assert_allclose(traction, 0.0, atol=1e-12)
+    np.testing.assert_allclose(stress[free, 2, 2], 5.0)  # the hoop stress is kept
+    np.testing.assert_allclose(stress[~surface], np.broadcast_to(stress[~surface][0], stress[~surface].shape))
+
+
+def test_anvil_contact_release_and_recontact():
+    anvil = RigidAnvil(axis=1, position=0.0)
+    state = mf.particles.ParticleState.allocate(
+        {"position", "velocity", "in_contact", "smoothing_length", "deviatoric_stress", "pressure"}, particle_count=3, dim=2
+    )
+    state.fill({"position": [[0.0, 0.0], [1.0, 0.0], [2.0, 1.0]], "velocity": [[1.0, -5.0], [1.0, -5.0], [0.0, -1.0]],
+                "smoothing_length": 0.1, "pressure": [1.0, -1.0, 0.0]})
+    anvil.initialise(state, None)
+    assert state.in_contact.tolist() == [1.0, 1.0, 0.0]
+    anvil.constrain_velocity(state, None)
+    assert state.velocity[:2, 1].tolist() == [0.0, 0.0] and state.velocity[:2, 0].tolist() == [1.0, 1.0]
+    anvil.after_step(state, None)  # particle 1 has sigma_ZZ = -P = +1 > 0: tensile, released
+    assert state.in_contact.tolist() == [1.0, 0.0, 0.0]
+    state.position[2] = [2.0, -1e-6]
+    anvil.after_step(state, None)  # particle 2 reached the anvil moving down: back in contact
+    assert state.in_contact[2] == 1.0 and state.position[2, 1] == 0.0 and state.velocity[2, 1] == 0.0
+    stress = np.ones((3, 3, 3))
+    anvil.adjust_stress(state, stress, type("D", (), {"geometry": mf.geometry.Axisymmetric()})(), None)
+    assert stress[0, 0, 1] == 0.0 and stress[0, 1, 0] == 0.0 and stress[0, 1, 1] == 1.0  # smooth: no shear
+    assert stress[1, 0, 1] == 1.0  # released particle untouched
