@@ -364,3 +364,60 @@ def colour_gradient(points, offsets, indices, pair_q, pair_dw, smoothing_length,
                 projection += (points[j, a] - points[i, a]) * colour[i, a] / norm
             beyond[i] = max(beyond[i], projection)
     return colour, beyond
+
+
+@numba.njit(cache=True, parallel=True)
+def jaumann_trial_stress(gradient, stress, shear_modulus, dt, trial, equivalent, rate):
+    """Objective trial deviatoric stress ``S* = Q S Q^T + 2 mu dev(D) dt`` with the
+    Hughes-Winget rotation ``Q = I + 2 (A + A A) / (1 + A:A / 2)``, ``A = dt W / 2``; its von
+    Mises equivalent sqrt(3/2 S*:S*) and the effective strain rate sqrt(2/3 dev(D):dev(D))
+    (see `meshfree.materials.JohnsonCook`)."""
+    n = gradient.shape[0]
+    for p in numba.prange(n):
+        d = np.empty((3, 3))
+        a = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                d[i, j] = 0.5 * (gradient[p, i, j] + gradient[p, j, i])
+                a[i, j] = 0.25 * dt * (gradient[p, i, j] - gradient[p, j, i])
+        volumetric = (d[0, 0] + d[1, 1] + d[2, 2]) / 3.0
+        for i in range(3):
+            d[i, i] -= volumetric
+        norm_a = 0.0
+        for i in range(3):
+            for j in range(3):
+                norm_a += a[i, j] * a[i, j]
+        factor = 2.0 / (1.0 + 0.5 * norm_a)
+        q = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                aa = 0.0
+                for k in range(3):
+                    aa += a[i, k] * a[k, j]
+                q[i, j] = (1.0 if i == j else 0.0) + factor * (a[i, j] + aa)
+        qs = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for k in range(3):
+                    s += q[i, k] * stress[p, k, j]
+                qs[i, j] = s
+        trace = 0.0
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for k in range(3):
+                    s += qs[i, k] * q[j, k]
+                trial[p, i, j] = s + 2.0 * shear_modulus * dt * d[i, j]
+            trace += trial[p, i, i]
+        # Remove the round-off trace, so that S stays deviatoric over millions of steps.
+        for i in range(3):
+            trial[p, i, i] -= trace / 3.0
+        s2 = 0.0
+        d2 = 0.0
+        for i in range(3):
+            for j in range(3):
+                s2 += trial[p, i, j] * trial[p, i, j]
+                d2 += d[i, j] * d[i, j]
+        equivalent[p] = np.sqrt(1.5 * s2)
+        rate[p] = np.sqrt(2.0 / 3.0 * d2)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from attrs import frozen
+from attrs import field, frozen, validators
 
 from . import _assembly
 
@@ -114,7 +114,7 @@ class TractionFree(Boundary):
     Particles in contact with an anvil are left to it.
     """
 
-    threshold: float = 0.25
+    threshold: float = field(default=0.25, converter=float, validator=[validators.gt(0.0), validators.lt(1.0)])
 
     @property
     def reads(self):

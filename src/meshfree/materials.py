@@ -21,6 +21,7 @@ import abc
 import numpy as np
 from attrs import field, frozen, validators
 
+from . import _assembly
 from .eos import EOS, IdealGasEOS, LinearBulk
 from .particles import ParticleState
 
@@ -178,21 +179,11 @@ class JohnsonCook(Material):
 
     def return_map(self, state, full_velocity_gradient, dt) -> None:
         """Steps 1-4 of the class docstring on the state's tensors, in place."""
-        gradient = np.asarray(full_velocity_gradient)
-        strain_rate = 0.5 * (gradient + np.swapaxes(gradient, 1, 2))
-        spin = 0.5 * (gradient - np.swapaxes(gradient, 1, 2))
-        identity = np.eye(3)
-        deviatoric_rate = strain_rate - np.trace(strain_rate, axis1=1, axis2=2)[:, None, None] / 3.0 * identity
-        # (I - A)^-1 (I + A) for the skew A = dt W / 2, in closed form (Cayley):
-        # I + 2 (A + A A) / (1 + |a|^2), |a|^2 = A:A / 2.
-        half = 0.5 * dt * spin
-        rotation = identity + 2.0 * (half + half @ half) / (1.0 + 0.5 * np.einsum("nij,nij->n", half, half))[:, None, None]
+        gradient = np.ascontiguousarray(full_velocity_gradient, dtype=np.float64)
         stress = state.deviatoric_stress
-        trial = rotation @ stress @ np.swapaxes(rotation, 1, 2) + 2.0 * self.shear_modulus * dt * deviatoric_rate
-        # Remove the round-off trace, so that S stays deviatoric over millions of steps.
-        trial -= np.trace(trial, axis1=1, axis2=2)[:, None, None] / 3.0 * identity
-        equivalent = np.sqrt(1.5 * np.einsum("nij,nij->n", trial, trial))
-        rate = np.sqrt(2.0 / 3.0 * np.einsum("nij,nij->n", deviatoric_rate, deviatoric_rate))
+        n = gradient.shape[0]
+        trial, equivalent, rate = np.empty((n, 3, 3)), np.empty(n), np.empty(n)
+        _assembly.jaumann_trial_stress(gradient, stress, self.shear_modulus, float(dt), trial, equivalent, rate)
         yield_stress = self.flow_stress(state.plastic_strain, rate, state.temperature)
         with np.errstate(divide="ignore", invalid="ignore"):
             scale = np.where(equivalent > yield_stress, yield_stress / equivalent, 1.0)

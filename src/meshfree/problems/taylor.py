@@ -155,6 +155,10 @@ def undeformed_length(initial_position, position, radius, tolerance=0.002) -> fl
     return float(top - position[order[beyond[0]], 1])
 
 
+def _above_face(state):
+    return state.position[:, 1] > state.smoothing_length / 1.5
+
+
 def summarise(simulation: Simulation, initial_position, history: History, wall_seconds: float, test: int) -> dict:
     state = simulation.state
     row = TEST_TABLE[test]
@@ -167,6 +171,9 @@ def summarise(simulation: Simulation, initial_position, history: History, wall_s
         "max_impact_face_radius_mm": float(history.array()[:, 2].max()),
         "max_effective_plastic_strain": float(state.plastic_strain.max()),
         "max_temperature_K": float(state.temperature.max()),
+        # The same above the layer of particles on the anvil (more than one spacing up).
+        "max_effective_plastic_strain_above_face": float(state.plastic_strain[_above_face(state)].max()),
+        "max_temperature_above_face_K": float(state.temperature[_above_face(state)].max()),
         "particles": state.particle_count,
         "steps": state.step,
         "wall_seconds": wall_seconds,
@@ -270,6 +277,10 @@ def run(
     summary["particle_steps_per_second"] = summary["particles"] * summary["steps"] / summary["wall_seconds"]
     if 15e-6 in snapshots.taken:
         summary["max_temperature_15us_K"] = float(snapshots.taken[15e-6]["temperature"].max())
+        shot = snapshots.taken[15e-6]
+        summary["max_temperature_15us_above_face_K"] = float(
+            shot["temperature"][shot["position"][:, 1] > simulation.state.smoothing_length.min() / 1.5].max()
+        )
     return simulation, summary, history, snapshots
 
 
@@ -308,7 +319,9 @@ def comparison_table(summary: dict) -> str:
         ("impact-face centre re-contact [us]", summary["impact_centre_recontact_us"], reference["impact_face_centre_recontact_time"]),
         ("tail speed starts to drop [us]", summary["tail_velocity_drop_us"], reference["elastic_wave_arrival_at_tail"]),
         ("peak effective plastic strain [-]", summary["max_effective_plastic_strain"], reference["peak_effective_plastic_strain"]),
+        ("  the same above the face layer", summary["max_effective_plastic_strain_above_face"], reference["peak_effective_plastic_strain"]),
         ("max temperature [K]", summary["max_temperature_K"], reference["max_temperature_overall"]),
+        ("  the same above the face layer", summary["max_temperature_above_face_K"], reference["max_temperature_overall"]),
     ]
     if "max_temperature_15us_K" in summary:
         rows.append(("max temperature at 15 us [K]", summary["max_temperature_15us_K"], reference["max_temperature_15us"]))
