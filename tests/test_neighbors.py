@@ -52,3 +52,34 @@ def test_sparse_cloud_coarsens_the_grid_and_stays_correct():
 def test_bad_radius_names_the_particle():
     with pytest.raises(ValueError, match="particle 2 has -1.0"):
         find_neighbors(np.zeros((3, 2)), np.array([1.0, 1.0, -1.0]))
+
+
+@settings(max_examples=30)
+@given(seed=st.integers(0, 2**32 - 1), step=st.floats(0.0, 0.2))
+def test_reused_neighbour_list_always_holds_every_true_pair(seed, step):
+    from meshfree.neighbors import NeighborCache
+
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0.0, 10.0, (150, 2))
+    cache = NeighborCache(skin=0.2)
+    for _ in range(6):
+        listed = cache.neighbors(points, 1.0)
+        true = find_neighbors(points, 1.0)
+        for i in range(150):
+            row = set(listed.indices[listed.offsets[i]:listed.offsets[i + 1]].tolist())
+            assert set(true.indices[true.offsets[i]:true.offsets[i + 1]].tolist()) <= row
+        points = points + rng.uniform(-step, step, points.shape)
+    assert 1 <= cache.builds <= 6
+    assert NeighborCache(skin=0.2).neighbors(points, 1.0) is not None
+
+
+def test_changed_cloud_composition_forces_a_rebuild():
+    from meshfree.neighbors import NeighborCache
+
+    cache = NeighborCache(skin=0.5)
+    points = np.random.default_rng(0).uniform(0, 3, (40, 2))
+    cache.neighbors(points, 1.0, key=b"a")
+    cache.neighbors(points, 1.0, key=b"a")
+    assert cache.builds == 1
+    cache.neighbors(points, 1.0, key=b"b")
+    assert cache.builds == 2

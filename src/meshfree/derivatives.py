@@ -72,13 +72,13 @@ def mirrored_cloud(points, volumes, smoothing_length, *, radial_axis, reach, on_
 class Derivatives:
     """Gradients and kernel averages of real-particle fields for one step."""
 
-    def __init__(self, builder: BasisBuilder, cloud: MirroredCloud, geometry=None):
+    def __init__(self, builder: BasisBuilder, cloud: MirroredCloud, geometry=None, neighbors=None):
         self.builder = builder
         self.cloud = cloud
         self.geometry = geometry
         self.operators: Operators = builder.operators(
             cloud.points, cloud.volumes, cloud.smoothing_length, derivatives=("gradient",),
-            support_only=cloud.sources.size,
+            support_only=cloud.sources.size, neighbors=neighbors,
         )
         self._shepard: np.ndarray | None = None
 

@@ -171,3 +171,35 @@ def _scan(i, points, radius, lower, cell_size, cells_per_axis, cell_start, sorte
                     indices[first_slot + found] = j
                 found += 1
     return found
+
+
+class NeighborCache:
+    """Neighbour lists reused over several steps (a Verlet list with a skin).
+
+    The list is built with the radius enlarged by the factor ``1 + skin``; it stays valid while
+    ``radius_now + 2 * (largest displacement since the build) <= (1 + skin) * radius_build``
+    for every particle, since no pair can then have come within ``radius_now`` unseen. Pairs
+    in the skin have a zero kernel and contribute nothing. ``key`` identifies the cloud's
+    composition (e.g. which mirror particles it holds); a new key forces a rebuild.
+    """
+
+    def __init__(self, skin: float = 0.1):
+        if not skin >= 0.0:
+            raise ValueError(f"skin must be non-negative, got {skin!r}")
+        self.skin = float(skin)
+        self.builds = 0
+        self._list: NeighborList | None = None
+        self._points = self._radius = None
+        self._key = None
+
+    def neighbors(self, points, radius, key=b"") -> NeighborList:
+        points = np.asarray(points, dtype=np.float64)
+        radius = np.broadcast_to(np.asarray(radius, dtype=np.float64), (points.shape[0],))
+        if self._list is not None and key == self._key and points.shape == self._points.shape:
+            moved = float(np.sqrt(((points - self._points) ** 2).sum(axis=1)).max())
+            if np.all(radius + 2.0 * moved <= (1.0 + self.skin) * self._radius):
+                return self._list
+        self._list = find_neighbors(points, (1.0 + self.skin) * radius)
+        self._points, self._radius, self._key = points.copy(), radius.copy(), key
+        self.builds += 1
+        return self._list

@@ -25,6 +25,7 @@ from .derivatives import Derivatives, mirrored_cloud
 from .geometry import Geometry
 from .integrators import CentralDifference, Integrator
 from .materials import Material
+from .neighbors import NeighborCache
 from .particles import FIELD_KINDS, ParticleState
 from .smoothers import Smoother
 from .timestepping import CourantTimeStep
@@ -75,6 +76,8 @@ class Simulation:
     time_step : default ``CourantTimeStep(number=0.2)`` (eq. 3.22).
 
     failure_directory : where the last good state is written if the run goes unstable.
+    neighbor_skin : neighbour lists are built with the radius enlarged by this factor and
+        reused while no particle can have come into a support unseen (`NeighborCache`).
     minimum_dt_ratio : a step shorter than this fraction of the first step stops the run as
         unstable (a collapsing time step is how a blow-up shows while values are still finite).
     """
@@ -89,6 +92,8 @@ class Simulation:
     integrator: Integrator = field(factory=CentralDifference, validator=validators.instance_of(Integrator))
     time_step: CourantTimeStep = field(factory=CourantTimeStep)
     failure_directory: Path = field(default=Path("."), converter=Path)
+    #: Relative skin of the reused neighbour lists (0 rebuilds them every step).
+    neighbor_skin: float = field(default=0.1, converter=float, validator=validators.ge(0.0))
     #: The run is declared unstable when dt falls below this fraction of the first step's dt.
     minimum_dt_ratio: float = field(default=1e-6, converter=float, validator=[validators.gt(0.0), validators.lt(1.0)])
     state: ParticleState = field(init=False)
@@ -99,8 +104,10 @@ class Simulation:
     #: `totals()` at time 0, for conservation accounts.
     initial_totals: dict = field(init=False, factory=dict)
     _first_dt: float | None = field(init=False, default=None, repr=False)
+    _neighbor_cache: NeighborCache = field(init=False, repr=False)
 
     def __attrs_post_init__(self):
+        self._neighbor_cache = NeighborCache(skin=self.neighbor_skin)
         self.state = self._allocate_checked()
         self.material.initialise(self.state)
         self.prepare(self.state)
@@ -183,7 +190,10 @@ class Simulation:
             reach=self.basis.kernel.support * float(state.smoothing_length.max()),
             on_axis=self._on_axis,
         )
-        self._derivatives = Derivatives(self.basis, cloud, self.geometry)
+        neighbors = self._neighbor_cache.neighbors(
+            cloud.points, self.basis.kernel.support * cloud.smoothing_length, key=cloud.sources.tobytes()
+        )
+        self._derivatives = Derivatives(self.basis, cloud, self.geometry, neighbors)
 
     def first_order_rates(self, state) -> dict:
         self._kinematics = self.balance.kinematics(state, self._derivatives, self.geometry, self._on_axis)
