@@ -65,3 +65,26 @@ def test_sod_shock_tube_with_msph_and_monaghan_viscosity():
     totals, initial = simulation.totals(), simulation.initial_totals
     energy = lambda t: t["kinetic_energy"] + t["internal_energy"]
     assert energy(totals) == pytest.approx(energy(initial), rel=0.01)
+
+
+def test_artificial_heat_conduction_flattens_an_energy_bump():
+    """de/dt from the conduction term is negative at an energy maximum and positive beside it."""
+    n = 101
+    x = np.linspace(-1.0, 1.0, n)
+    spacing = x[1] - x[0]
+    energy = 1.0 + np.exp(-((x / 0.2) ** 2))
+    geometry = mf.geometry.Planar(dimension=1)
+    simulation = mf.Simulation(
+        initial={"position": x[:, None], "velocity": np.zeros((n, 1)), "mass": np.full(n, spacing), "density": np.ones(n),
+                 "specific_energy": energy, "smoothing_length": 1.5 * spacing},
+        geometry=geometry,
+        basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+        material=mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=1.4)),
+        balance=mf.balance.BalanceLaws(heat_conduction=mf.dissipation.ArtificialHeatConduction(alpha=1.0)),
+    )
+    rates = simulation.first_order_rates(simulation.state)
+    conduction = rates["specific_energy"]  # the gas is at rest: only the conduction term acts
+    centre = n // 2
+    assert conduction[centre] < 0.0
+    flank = np.argmin(np.abs(x - 0.35))
+    assert conduction[flank] > 0.0

@@ -165,7 +165,7 @@ def _taylor(arguments) -> int:
         return 1
     paths = taylor.write_outputs(simulation, summary, history, snapshots, output)
     energy = summary["energy"]
-    print(f"Taylor test {summary['test']}, {summary['basis'] if 'basis' in summary else arguments.basis.upper()}, "
+    print(f"Taylor test {summary['test']}, {summary['basis']}, "
           f"{summary['particles']} particles, {summary['steps']} steps to {summary['end_time_us']:.1f} us, "
           f"{summary['wall_seconds']:.1f} s ({summary['particle_steps_per_second']:.3g} particle-steps/s)\n")
     if summary["test"] == 7:

@@ -165,6 +165,7 @@ def summarise(simulation: Simulation, initial_position, history: History, wall_s
     radius = 0.5e-3 * row["initial_diameter_mm"]
     return {
         "test": test,
+        "basis": simulation.basis.name,
         "final_length_mm": float(np.ptp(state.position[:, 1]) * 1e3),
         "undeformed_length_mm": undeformed_length(initial_position, state.position, radius) * 1e3,
         "impact_face_diameter_mm": 2e3 * impact_face_radius(state),
@@ -240,26 +241,19 @@ def energy_account(simulation: Simulation) -> dict[str, float]:
 
 def run(
     *,
-    test: int = 7,
-    radial_particles: int = 20,
-    smoothing_ratio: float = 1.5,
-    a_cs: float = 0.3,
-    basis: str = "msph",
     end_time: float | None = None,
     maximum_time: float = 150e-6,
     progress: bool = True,
-    failure_directory=".",
     history_every: int = 10,
+    **scene,
 ):
-    """Build and run one Taylor test. Without ``end_time`` the run stops when the deformation
-    has finished (`DeformationFinished`), at ``maximum_time`` at the latest.
-    Returns (simulation, summary, history, snapshots)."""
+    """Build (``scene`` are the keywords of `build`) and run one Taylor test. Without
+    ``end_time`` the run stops when the deformation has finished (`DeformationFinished`), at
+    ``maximum_time`` at the latest. Returns (simulation, summary, history, snapshots)."""
     import time as clock
 
-    simulation = build(
-        test=test, radial_particles=radial_particles, smoothing_ratio=smoothing_ratio, a_cs=a_cs,
-        basis=basis, failure_directory=failure_directory,
-    )
+    simulation = build(**scene)
+    test = scene.get("test", 7)
     initial_position = simulation.state.position.copy()
     history = History(simulation, every=history_every)
     snapshots = Snapshots([15e-6, 30e-6])
