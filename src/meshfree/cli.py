@@ -5,6 +5,7 @@
   and SPH on a smooth field, and the cost of building them on the paper's rod lattice.
 - ``meshfree noh``: the cylindrical Noh problem against its exact solution.
 - ``meshfree taylor``: the Taylor impact test against the paper, LS-DYNA and the experiment.
+- ``meshfree table1`` and ``meshfree study``: the paper's campaigns of Taylor runs on dask.
 """
 
 from __future__ import annotations
@@ -182,6 +183,33 @@ def _taylor(arguments) -> int:
     return 0
 
 
+def _table1(arguments) -> int:
+    from .problems import campaign
+
+    tests = [int(t) for t in arguments.tests.split(",")] if arguments.tests else list(range(1, 13))
+    bad = [t for t in tests if not 1 <= t <= 12]
+    if bad:
+        raise SystemExit(f"--tests takes test numbers 1-12, got {bad}")
+    summary = campaign.table1(tests=tests, scheduler=arguments.scheduler, output=arguments.output,
+                              progress=not arguments.quiet)
+    print((Path(arguments.output) / "table1.md").read_text())
+    for name in ("final_length", "undeformed_length", "impact_face_diameter"):
+        print(f"max |error| {name.replace('_', ' ')}: {summary[f'max_error_{name}_pct']:.1f} % "
+              f"(paper {summary[f'paper_max_error_{name}_pct']:.1f} %)")
+    if summary["failed_tests"]:
+        print(f"failed: tests {summary['failed_tests']} (see {arguments.output}/runs)")
+    return 1 if summary["failed_tests"] else 0
+
+
+def _study(arguments) -> int:
+    from .problems import campaign
+
+    output = arguments.output or f"output/study-{arguments.kind}"
+    rows = campaign.study(arguments.kind, scheduler=arguments.scheduler, output=output, progress=not arguments.quiet)
+    print((Path(output) / "study.md").read_text())
+    return 1 if any(row["status"] != "finished" for row in rows) else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="meshfree", description="Meshless particle methods: MSPH, CSPM, SPH.")
     parser.add_argument("--version", action="version", version=f"meshfree {__version__}")
@@ -217,6 +245,18 @@ def build_parser() -> argparse.ArgumentParser:
     taylor.add_argument("--output", default="output/taylor", metavar="DIR")
     taylor.add_argument("--quiet", action="store_true", help="no progress bar")
     taylor.set_defaults(run=_taylor)
+    table1 = commands.add_parser("table1", help="the twelve House-Lewis tests with Table 1's settings, on dask")
+    table1.add_argument("--tests", default=None, metavar="1,2,...", help="comma-separated test numbers (default all)")
+    table1.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing dask scheduler")
+    table1.add_argument("--output", default="output/table1", metavar="DIR")
+    table1.add_argument("--quiet", action="store_true")
+    table1.set_defaults(run=_table1)
+    study = commands.add_parser("study", help="a parameter study of test 7, on dask")
+    study.add_argument("kind", choices=("particles", "smoothing-length", "a-cs"))
+    study.add_argument("--scheduler", default=None, metavar="ADDRESS")
+    study.add_argument("--output", default=None, metavar="DIR")
+    study.add_argument("--quiet", action="store_true")
+    study.set_defaults(run=_study)
     return parser
 
 

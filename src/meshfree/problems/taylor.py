@@ -404,3 +404,13 @@ def plot_contours(snapshots: Snapshots, path):
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
+
+
+def case(parameters: dict) -> dict:
+    """One Taylor run as a sweep task: ``parameters`` are keywords of `run` and `build`.
+    Returns the summary with the history rows (JSON-serialisable)."""
+    parameters = dict(parameters)
+    parameters.setdefault("progress", False)
+    _, summary, history, _ = run(**parameters)
+    summary["history"] = {"columns": list(History.columns), "rows": [list(row) for row in history.rows]}
+    return summary

@@ -1,0 +1,171 @@
+"""The paper's campaigns of Taylor runs (Batra & Zhang 2008, sections 4.2.1-4.2.3 and 5):
+the twelve House-Lewis tests of Table 1 and the parameter studies of test 7."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..sweep import run_sweep
+from . import taylor
+
+__all__ = ["TABLE1_SETTINGS", "STUDIES", "table1", "study"]
+
+#: Table 1's settings: 20 radial particles, h = 1.5 D, a_cs = 0.2 (paper section 5).
+TABLE1_SETTINGS = {"radial_particles": 20, "smoothing_ratio": 1.5, "a_cs": 0.2}
+
+#: The parameter studies of test 7 (sections 4.2.1-4.2.3): parameter and values.
+STUDIES = {
+    "particles": ("radial_particles", [20, 31, 41, 51, 61]),
+    "smoothing-length": ("smoothing_ratio", [1.5, 2.0, 2.5]),
+    "a-cs": ("a_cs", [0.1, 0.2, 0.3, 0.4, 0.5]),
+}
+
+_QUANTITIES = (
+    ("final_length", "final_length_mm", "final_length_exp_mm", "final_length_msph_paper_mm"),
+    ("undeformed_length", "undeformed_length_mm", "undeformed_length_exp_mm", "undeformed_length_msph_paper_mm"),
+    ("impact_face_diameter", "impact_face_diameter_mm", "impact_face_diameter_exp_mm", "impact_face_diameter_msph_paper_mm"),
+)
+
+
+def table1(*, tests=tuple(range(1, 13)), scheduler=None, output="output/table1", progress=True, settings=None, **extra):
+    """Run the House-Lewis tests with Table 1's settings; write table1.csv, table1.md,
+    summary.json and parity.png to ``output``. Returns the summary dict."""
+    output = Path(output)
+    settings = dict(TABLE1_SETTINGS if settings is None else settings)
+    runs = [{"test": int(test), **settings, **extra} for test in tests]
+    records = run_sweep(taylor.case, runs, output=output, scheduler=scheduler, progress=progress)
+    rows = []
+    for run, record in zip(runs, records):
+        reference = taylor.TEST_TABLE[run["test"]]
+        row = {"test": run["test"], "status": record["status"]}
+        for name, computed_key, experiment_key, paper_key in _QUANTITIES:
+            computed = record["result"][computed_key] if record["status"] == "finished" else float("nan")
+            row[f"{name}_computed_mm"] = computed
+            row[f"{name}_experiment_mm"] = reference[experiment_key]
+            row[f"{name}_paper_mm"] = reference[paper_key]
+            row[f"{name}_error_pct"] = 100.0 * (computed - reference[experiment_key]) / reference[experiment_key]
+            row[f"{name}_paper_error_pct"] = 100.0 * (reference[paper_key] - reference[experiment_key]) / reference[experiment_key]
+        if record["status"] != "finished":
+            row["error"] = record.get("error", "")
+        rows.append(row)
+    output.mkdir(parents=True, exist_ok=True)
+    _write_csv(rows, output / "table1.csv")
+    (output / "table1.md").write_text(_markdown(rows))
+    summary = {}
+    for name, *_ in _QUANTITIES:
+        errors = [abs(row[f"{name}_error_pct"]) for row in rows if row["status"] == "finished"]
+        paper = [abs(row[f"{name}_paper_error_pct"]) for row in rows]
+        summary[f"max_error_{name}_pct"] = max(errors) if errors else None
+        summary[f"paper_max_error_{name}_pct"] = max(paper)
+    summary["failed_tests"] = [row["test"] for row in rows if row["status"] != "finished"]
+    (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    _parity_plot(rows, output / "parity.png")
+    return summary
+
+
+def _write_csv(rows, path):
+    columns = list(rows[0])
+    extra = sorted({key for row in rows for key in row} - set(columns))
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns + extra)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _markdown(rows) -> str:
+    header = ("| test | L_f computed | L_f exp | L_f paper | err % | L_u computed | L_u exp | L_u paper | err % "
+              "| D_f computed | D_f exp | D_f paper | err % |")
+    lines = [header, "|" + " --- |" * 13]
+    for row in rows:
+        cells = [str(row["test"])]
+        for name, *_ in _QUANTITIES:
+            cells += [f"{row[f'{name}_computed_mm']:.2f}", f"{row[f'{name}_experiment_mm']:.1f}",
+                      f"{row[f'{name}_paper_mm']:.1f}", f"{row[f'{name}_error_pct']:+.1f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "Lengths and diameters in mm; errors against the experiment.\n\n" + "\n".join(lines) + "\n"
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _parity_plot(rows, path):
+    plt = _pyplot()
+    figure, axes = plt.subplots(1, 3, figsize=(13, 4.3))
+    for axis, (name, *_) in zip(axes, _QUANTITIES):
+        measured = np.array([row[f"{name}_experiment_mm"] for row in rows])
+        computed = np.array([row[f"{name}_computed_mm"] for row in rows])
+        paper = np.array([row[f"{name}_paper_mm"] for row in rows])
+        low, high = 0.9 * np.nanmin([measured.min(), np.nanmin(computed), paper.min()]), 1.1 * np.nanmax([measured.max(), np.nanmax(computed), paper.max()])
+        axis.plot([low, high], [low, high], "k-", lw=0.8)
+        axis.plot(measured, computed, "o", label="meshfree")
+        axis.plot(measured, paper, "x", label="paper (MSPH)")
+        for row, x, y in zip(rows, measured, computed):
+            axis.annotate(str(row["test"]), (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        axis.set_xlabel(f"measured {name.replace('_', ' ')} [mm]")
+        axis.set_ylabel("computed [mm]")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def study(kind: str, *, scheduler=None, output=None, progress=True, values=None, **extra):
+    """One of the paper's parameter studies of test 7; writes study.csv, study.md and
+    study.png (overlaid tail-velocity and impact-face-radius histories). Returns the rows."""
+    if kind not in STUDIES:
+        raise ValueError(f"study must be one of {sorted(STUDIES)}, got {kind!r}")
+    parameter, default_values = STUDIES[kind]
+    values = default_values if values is None else values
+    output = Path(output if output is not None else f"output/study-{kind}")
+    base = {"test": 7, "radial_particles": 20, "smoothing_ratio": 1.5, "a_cs": 0.3, **extra}
+    runs = [{**base, parameter: value} for value in values]
+    records = run_sweep(taylor.case, runs, output=output, scheduler=scheduler, progress=progress)
+    rows = []
+    for value, record in zip(values, records):
+        result = record.get("result", {})
+        rows.append({
+            parameter: value, "status": record["status"],
+            "particles": result.get("particles"), "final_length_mm": result.get("final_length_mm"),
+            "max_impact_face_radius_mm": result.get("max_impact_face_radius_mm"),
+            "wall_seconds": result.get("wall_seconds"), "error": record.get("error", ""),
+        })
+    output.mkdir(parents=True, exist_ok=True)
+    _write_csv(rows, output / "study.csv")
+    lines = [f"| {parameter} | particles | final length [mm] | max face radius [mm] | wall [s] |", "| --- | --- | --- | --- | --- |"]
+    for row in rows:
+        if row["status"] == "finished":
+            lines.append(f"| {row[parameter]} | {row['particles']} | {row['final_length_mm']:.3f} | "
+                         f"{row['max_impact_face_radius_mm']:.3f} | {row['wall_seconds']:.1f} |")
+        else:
+            lines.append(f"| {row[parameter]} | failed: {row['error']} | | | |")
+    (output / "study.md").write_text("\n".join(lines) + "\n")
+    plt = _pyplot()
+    figure, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for value, record in zip(values, records):
+        if record["status"] != "finished":
+            continue
+        history = np.asarray(record["result"]["history"]["rows"])
+        axes[0].plot(history[:, 0], history[:, 3], label=f"{parameter} = {value}")
+        axes[1].plot(history[:, 0], history[:, 2], label=f"{parameter} = {value}")
+    axes[0].set_ylabel("tail axial velocity [m/s]")
+    axes[1].set_ylabel("impact-face radius [mm]")
+    for axis in axes:
+        axis.set_xlabel("time [us]")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(output / "study.png", dpi=120)
+    plt.close(figure)
+    return rows

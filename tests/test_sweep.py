@@ -1,0 +1,55 @@
+"""Sweeps on dask: local cluster and external scheduler agree, resume, failures recorded."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from meshfree.problems import taylor
+from meshfree.sweep import load_results, product, run_name, run_sweep
+
+from .sweep_tasks import square
+
+
+def _calls(log):
+    return sorted(path.name.split("-")[0] for path in log.iterdir())
+
+
+def test_product_and_names():
+    runs = product(x=[1, 2], y=["a"])
+    assert runs == [{"x": 1, "y": "a"}, {"x": 2, "y": "a"}]
+    assert run_name(runs[0]) == "x=1,y=a"
+
+
+def test_interrupted_sweep_resumes_without_repeating_finished_runs(tmp_path):
+    log = tmp_path / "log"
+    runs = [{"x": x, "log": str(log)} for x in range(4)]
+    run_sweep(square, runs[:2], output=tmp_path / "out", progress=False)  # stopped after two
+    assert _calls(log) == ["0", "1"]
+    records = run_sweep(square, runs, output=tmp_path / "out", progress=False)
+    assert _calls(log) == ["0", "1", "2", "3"]  # 0 and 1 were not run again
+    assert [r["result"]["square"] for r in records] == [0, 1, 4, 9]
+    assert set(load_results(tmp_path / "out")) == {run_name(r) for r in runs}
+
+
+def test_failing_run_is_recorded_and_the_others_finish(tmp_path):
+    log = tmp_path / "log"
+    runs = [{"x": x, "log": str(log), "fail_at": 2} for x in range(4)]
+    records = run_sweep(square, runs, output=tmp_path / "out", progress=False)
+    assert [r["status"] for r in records] == ["finished", "finished", "failed", "finished"]
+    assert "ValueError: x = 2 is the failing run" in records[2]["error"]
+    stored = json.loads((tmp_path / "out" / "runs" / f"{run_name(runs[2])}.json").read_text())
+    assert stored["status"] == "failed" and "Traceback" in stored["traceback"]
+
+
+def test_external_two_worker_cluster_gives_the_same_table_as_the_default_local_run(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    runs = [{"test": test, "radial_particles": 4, "end_time": 3e-6} for test in (1, 7)]
+    local = run_sweep(taylor.case, runs, output=tmp_path / "local", progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        remote = run_sweep(taylor.case, runs, output=tmp_path / "remote", scheduler=cluster.scheduler_address, progress=False)
+    keys = ("final_length_mm", "impact_face_diameter_mm", "undeformed_length_mm", "max_effective_plastic_strain", "steps")
+    for a, b in zip(local, remote):
+        assert a["status"] == b["status"] == "finished"
+        assert {k: a["result"][k] for k in keys} == {k: b["result"][k] for k in keys}
