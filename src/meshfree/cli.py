@@ -48,7 +48,7 @@ def _demo(arguments) -> int:
 
     points, volumes, spacing = rod_lattice()
     fields = np.random.default_rng(0).standard_normal((points.shape[0], 6))
-    print(f"Cost on the paper's 20 x 191 rod lattice (h = 1.5 spacings), build + six fields:")
+    print("Cost on the paper's 20 x 191 rod lattice (h = 1.5 spacings), build + six fields:")
     for builder in builders:
         builder.operators(points, volumes, 1.5 * spacing)  # compile outside the timing
         best = np.inf

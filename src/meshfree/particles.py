@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Iterable, Mapping
 
 import numpy as np
-from attrs import define, field
+from attrs import define
 
 __all__ = ["FIELD_KINDS", "register_field", "field_shape", "ParticleState"]
 

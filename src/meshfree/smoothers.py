@@ -5,7 +5,7 @@ from __future__ import annotations
 import abc
 
 import numpy as np
-from attrs import field, frozen, validators
+from attrs import field, frozen
 
 from .components import Component
 

@@ -8,7 +8,6 @@ axis and on every surface, so the outermost centres are the surfaces.
 from __future__ import annotations
 
 import csv
-import math
 from importlib import resources
 
 import numpy as np
