@@ -205,7 +205,12 @@ def _study(arguments) -> int:
     from .problems import campaign
 
     output = arguments.output or f"output/study-{arguments.kind}"
-    rows = campaign.study(arguments.kind, scheduler=arguments.scheduler, output=output, progress=not arguments.quiet)
+    values = None
+    if arguments.values:
+        kind = int if arguments.kind == "particles" else float
+        values = [kind(v) for v in arguments.values.split(",")]
+    rows = campaign.study(arguments.kind, scheduler=arguments.scheduler, output=output, progress=not arguments.quiet,
+                          values=values)
     print((Path(output) / "study.md").read_text())
     return 1 if any(row["status"] != "finished" for row in rows) else 0
 
@@ -253,6 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     table1.set_defaults(run=_table1)
     study = commands.add_parser("study", help="a parameter study of test 7, on dask")
     study.add_argument("kind", choices=("particles", "smoothing-length", "a-cs"))
+    study.add_argument("--values", default=None, metavar="V1,V2,...",
+                       help="the values to run (default the paper's: 20,31,41,51,61 / 1.5,2.0,2.5 / 0.1,...,0.5)")
     study.add_argument("--scheduler", default=None, metavar="ADDRESS")
     study.add_argument("--output", default=None, metavar="DIR")
     study.add_argument("--quiet", action="store_true")
