@@ -31,3 +31,14 @@ def test_reduced_study_overlays_the_histories(tmp_path):
     assert (tmp_path / "study.png").exists() and "| 0.2 |" in (tmp_path / "study.md").read_text()
     with pytest.raises(ValueError, match="study must be one of"):
         campaign.study("kernel", output=tmp_path)
+
+
+@pytest.mark.validation
+def test_table1_campaign_is_at_least_as_close_to_the_experiments_as_the_paper(tmp_path):
+    """All twelve House-Lewis tests with Table 1's settings (about 15 min on 2 cores). The
+    paper's worst errors against the experiment are 4.3 % in final length and 9.0 % in
+    impact-face diameter; the undeformed length is reported, not asserted (docs/taylor.md)."""
+    summary = campaign.table1(output=tmp_path, progress=False)
+    assert summary["failed_tests"] == []
+    assert summary["max_error_final_length_pct"] <= 4.3
+    assert summary["max_error_impact_face_diameter_pct"] <= 9.0
