@@ -15,3 +15,10 @@ def square(parameters: dict) -> dict:
     if parameters["x"] == parameters.get("fail_at"):
         raise ValueError(f"x = {parameters['x']} is the failing run")
     return {"square": parameters["x"] ** 2}
+
+
+def slow_square(parameters: dict) -> dict:
+    """square(); every run but x = 0 first waits while the file ``parameters['hold']`` exists."""
+    while parameters["x"] != 0 and Path(parameters["hold"]).exists():
+        time.sleep(0.1)
+    return square(parameters)

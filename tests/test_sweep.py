@@ -53,3 +53,34 @@ def test_external_two_worker_cluster_gives_the_same_table_as_the_default_local_r
     for a, b in zip(local, remote):
         assert a["status"] == b["status"] == "finished"
         assert {k: a["result"][k] for k in keys} == {k: b["result"][k] for k in keys}
+
+
+def test_killed_sweep_resumes_without_repeating_finished_runs(tmp_path):
+    """A sweep process killed after its first run finished; the rerun does only the rest."""
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    log, output, hold = tmp_path / "log", tmp_path / "out", tmp_path / "hold"
+    hold.touch()  # runs 1 and 2 wait on it, so the sweep is killed while they are running
+    runs = [{"x": x, "log": str(log), "hold": str(hold)} for x in range(3)]
+    root = Path(__file__).resolve().parents[1]
+    code = (
+        "import sys; sys.path.insert(0, %r)\n"
+        "from meshfree.sweep import run_sweep\nfrom tests.sweep_tasks import slow_square\n"
+        "run_sweep(slow_square, %r, output=%r, progress=False)\n" % (str(root), runs, str(output))
+    )
+    process = subprocess.Popen([sys.executable, "-c", code])
+    first = output / "runs" / f"{run_name(runs[0])}.json"
+    deadline = time.monotonic() + 120
+    while not first.exists() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    process.kill()
+    process.wait()
+    assert first.exists(), "the first run did not finish before the sweep was killed"
+    assert len(load_results(output)) == 1
+    hold.unlink()
+    records = run_sweep(slow_square, runs, output=output, progress=False)
+    assert [r["status"] for r in records] == ["finished"] * 3
+    assert _calls(log).count("0") == 1  # run 0 was not repeated
