@@ -9,7 +9,7 @@ import pytest
 from meshfree.problems import taylor
 from meshfree.sweep import load_results, product, run_name, run_sweep
 
-from .sweep_tasks import square
+from .sweep_tasks import slow_square, square
 
 
 def _calls(log):
