@@ -30,11 +30,6 @@ def second_derivative_axes(dim):
     return axes
 
 
-def unknown_count(dim: int, order: int) -> int:
-    """Number of Taylor unknowns kept through ``order``: 1, 1 + d, 1 + d + d(d+1)/2."""
-    return (1, 1 + dim, 1 + dim + dim * (dim + 1) // 2)[order]
-
-
 @numba.njit(cache=True, parallel=True)
 def pair_distances(points, smoothing_length, offsets, indices):
     """q = |x_j - x_i| / h_i for every stored pair."""
