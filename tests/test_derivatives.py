@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import meshfree as mf
-from meshfree.derivatives import Derivatives, mirrored_cloud
+from meshfree.derivatives import Derivatives, MappedDerivatives, mirrored_cloud
 
 
 def _radial_cloud(n=30, mirror=True):
@@ -46,3 +48,36 @@ def test_even_field_has_zero_slope_on_the_axis_and_odd_field_is_exact():
 def test_shepard_average_keeps_constants():
     _, derivatives = _radial_cloud()
     np.testing.assert_allclose(derivatives.shepard_average(np.full(30, 3.0)), 3.0)
+
+
+@given(
+    stretch=st.lists(st.floats(-0.6, 0.6), min_size=4, max_size=4),
+    shift=st.lists(st.floats(-1.0, 1.0), min_size=2, max_size=2),
+    coefficients=st.lists(st.floats(-2.0, 2.0), min_size=6, max_size=6),
+)
+@settings(max_examples=40, deadline=None)
+def test_mapped_gradients_are_exact_for_quadratics_under_an_affine_motion(stretch, shift, coefficients):
+    """Total-Lagrangian chain rule: with x = A X + b, a quadratic in x is a quadratic in X, so
+    MSPH in the reference cloud and grad_x = grad_X . F^-1 give its gradient exactly, and F = A."""
+    A = np.eye(2) + np.array(stretch).reshape(2, 2)
+    assume(np.linalg.det(A) > 0.2)
+    reference, volumes, spacing = mf.verification.jittered_lattice(10, 2, seed=5)
+    h = np.full(reference.shape[0], 1.8 * spacing)
+    cloud = mirrored_cloud(reference, volumes, h, radial_axis=None, reach=0.0, on_axis=np.zeros(reference.shape[0], bool))
+    mapped = MappedDerivatives(Derivatives(mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()), cloud),
+                               reference @ A.T + np.array(shift))
+    x = reference @ A.T + np.array(shift)
+    c = coefficients
+    f = c[0] + c[1] * x[:, 0] + c[2] * x[:, 1] + c[3] * x[:, 0] ** 2 + c[4] * x[:, 1] ** 2 + c[5] * x[:, 0] * x[:, 1]
+    exact = np.column_stack([c[1] + 2 * c[3] * x[:, 0] + c[5] * x[:, 1], c[2] + 2 * c[4] * x[:, 1] + c[5] * x[:, 0]])
+    assert mapped.folded.size == 0
+    np.testing.assert_allclose(mapped.deformation_gradient, np.broadcast_to(A, mapped.deformation_gradient.shape), atol=1e-9)
+    np.testing.assert_allclose(mapped.gradient(f), exact, atol=1e-7 * (1 + np.abs(exact).max()))
+
+
+def test_a_folded_neighbourhood_is_reported():
+    radius, derivatives = _radial_cloud()
+    folded = radius.copy()
+    folded[8:13] = folded[8:13][::-1]  # five particles in reverse order: dR/dR_0 = -1 at the middle
+    mapped = MappedDerivatives(derivatives, folded)
+    assert 10 in mapped.folded.tolist() and mapped.folded.min() >= 5 and mapped.folded.max() <= 15

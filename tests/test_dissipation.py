@@ -88,3 +88,30 @@ def test_artificial_heat_conduction_flattens_an_energy_bump():
     assert conduction[centre] < 0.0
     flank = np.argmin(np.abs(x - 0.35))
     assert conduction[flank] > 0.0
+
+
+def _compression_state(velocity_gradient, density=2.0, sound_speed=3.0, h=0.1):
+    n = velocity_gradient.shape[0]
+    state = ParticleState.allocate({"density", "sound_speed", "smoothing_length"}, particle_count=n, dim=velocity_gradient.shape[1])
+    state.fill({"density": density, "sound_speed": sound_speed, "smoothing_length": h})
+    kinematics = mf.materials.Kinematics(velocity_gradient=velocity_gradient, full_velocity_gradient=None,
+                                         divergence=np.trace(velocity_gradient, axis1=1, axis2=2), on_axis=None)
+    return state, kinematics
+
+
+def test_compression_viscosity_follows_the_strongest_compression_only():
+    """q = rho h s (alpha c + beta h s) with s the largest compression rate; zero in expansion,
+    in shear-free rotation and in a uniform flow converging onto an axis (dU_R/dR = 0)."""
+    viscosity = mf.dissipation.CompressionViscosity(alpha=1.0, beta=2.0)
+    rates = np.array([-4.0, 0.0, 5.0])[:, None, None]
+    state, kinematics = _compression_state(rates)
+    q = viscosity.viscous_pressure(state, kinematics)
+    assert q[0] == pytest.approx(2.0 * 0.1 * 4.0 * (3.0 + 2.0 * 0.1 * 4.0))
+    assert q[1] == 0.0 and q[2] == 0.0
+    # 2-D: the compression along the principal direction of the symmetric part, whatever the frame.
+    angle = 0.4
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    strain = rotation @ np.diag([-4.0, 1.0]) @ rotation.T
+    spin = np.array([[0.0, 0.7], [-0.7, 0.0]])
+    state2, kinematics2 = _compression_state(np.array([strain + spin]))
+    assert viscosity.viscous_pressure(state2, kinematics2)[0] == pytest.approx(q[0])

@@ -71,3 +71,27 @@ def test_points_outside_the_geometry_are_named():
         CylindricalRadial().check_points(np.array([[0.0], [-0.5]]))
     with pytest.raises(ValueError):
         Planar(dimension=4)
+
+
+@pytest.mark.parametrize(
+    "geometry, exponent",
+    [(mf.geometry.Planar(dimension=1), 1), (mf.geometry.CylindricalRadial(), 2), (mf.geometry.SphericalRadial(), 3)],
+)
+def test_volume_ratio_of_a_uniform_radial_stretch(geometry, exponent):
+    """R = s R_0: J = s**k for k = 1, 2, 3 (planar, cylindrical, spherical), on the axis too."""
+    reference = np.linspace(0.0, 1.0, 11)[:, None]
+    s = 0.7
+    F = np.full((11, 1, 1), s)
+    on_axis = geometry.on_axis(reference, np.full(11, 0.1))
+    np.testing.assert_allclose(geometry.volume_ratio(F, s * reference, reference, on_axis), s**exponent)
+
+
+def test_volume_ratio_of_an_axisymmetric_motion():
+    """R = a R_0, Z = b Z_0 + c R_0: J = det F * R / R_0 = a b * a."""
+    reference = np.array([[0.0, 0.3], [0.5, 0.2], [1.0, 1.0]])
+    a, b, c = 0.8, 1.3, 0.2
+    F = np.broadcast_to(np.array([[a, 0.0], [c, b]]), (3, 2, 2))
+    current = np.column_stack([a * reference[:, 0], b * reference[:, 1] + c * reference[:, 0]])
+    geometry = mf.geometry.Axisymmetric()
+    on_axis = geometry.on_axis(reference, np.full(3, 0.1))
+    np.testing.assert_allclose(geometry.volume_ratio(F, current, reference, on_axis), a * b * a)

@@ -118,10 +118,10 @@ def test_acoustic_pulse_travels_at_the_sound_speed_and_mass_is_exact():
 
 
 def test_unstable_run_stops_naming_step_time_particle_and_keeps_the_last_good_state(tmp_path):
-    """Cold gas driven onto the axis with no dissipation: particle 1 crosses the axis."""
+    """Cold gas driven onto the axis with no viscosity: particle 1 crosses the axis."""
     from meshfree.problems import noh
 
-    simulation = noh.build(particles=60, failure_directory=tmp_path)
+    simulation = noh.build(particles=60, artificial_viscosity=None, failure_directory=tmp_path)
     with pytest.raises(SimulationUnstable, match=r"unstable at step \d+, t = [0-9.e-]+: particle 1, position") as caught:
         simulation.run(0.6, progress=False)
     error = caught.value
@@ -134,3 +134,45 @@ def test_end_time_must_lie_ahead():
     simulation = mf.Simulation(**_gas_scene())
     with pytest.raises(ValueError, match="end_time must be a finite time after t = 0.0, got -1.0"):
         simulation.run(-1.0, progress=False)
+
+
+def _radial_expansion(**balance):
+    n = 41
+    radius = np.linspace(0.0, 1.0, n)
+    spacing = radius[1] - radius[0]
+    geometry = mf.geometry.CylindricalRadial()
+    volumes = geometry.lattice_volumes(radius[:, None], spacing, [0.0], [1.0])
+    return dict(
+        initial={
+            "position": radius[:, None], "velocity": 0.5 * radius[:, None], "mass": volumes,
+            "density": np.ones(n), "specific_energy": np.zeros(n), "smoothing_length": 1.5 * spacing,
+        },
+        geometry=geometry,
+        basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+        material=mf.materials.IdealGas(),
+        balance=mf.balance.BalanceLaws(lagrangian="total", **balance),
+        boundaries=[mf.boundaries.SymmetryAxis(mirror=True)],
+    )
+
+
+def test_total_lagrangian_density_follows_the_motion_exactly():
+    """Cold gas in homologous expansion U_R = R/2: no force, R = R_0 (1 + t/2), and the
+    density from the motion is rho_0 / (1 + t/2)**2 at every particle, the axis included,
+    with the smoothing length stretched by 1 + t/2."""
+    simulation = mf.Simulation(**_radial_expansion(artificial_viscosity=mf.dissipation.CompressionViscosity()))
+    simulation.run(0.4, progress=False)
+    stretch = 1.0 + 0.5 * simulation.state.time
+    np.testing.assert_allclose(simulation.state.density, 1.0 / stretch**2, rtol=1e-9)
+    np.testing.assert_allclose(simulation.state.smoothing_length, 1.5 / 40 * stretch, rtol=1e-9)
+    np.testing.assert_allclose(simulation.state.position[:, 0], np.linspace(0.0, 1.0, 41) * stretch, rtol=1e-12)
+    assert simulation.totals()["mass"] == simulation.initial_totals["mass"]
+
+
+def test_total_lagrangian_refuses_a_pairwise_viscosity_and_density_smoothing():
+    scene = _radial_expansion(artificial_viscosity=mf.dissipation.MonaghanViscosity())
+    scene["smoother"] = mf.smoothers.ConservativeSmoothing(coefficient=0.3)
+    with pytest.raises(ConfigurationError) as caught:
+        mf.Simulation(**scene)
+    message = str(caught.value)
+    assert "MonaghanViscosity (balance) sums over the current neighbour pairs" in message
+    assert "ConservativeSmoothing (smoother) changes 'density'" in message

@@ -2,7 +2,10 @@
 
 Follows Batra & Zhang (2008), section 4.1: an ideal gas (gamma = 5/3) moving toward the axis
 at unit speed, 800 particles on 0 <= R <= 1, MSPH with the revised Gauss kernel, h = 1.5
-spacings, conservative smoothing a_cs = 0.3, no artificial viscosity. Run:
+spacings, conservative smoothing a_cs = 0.3. Like `meshfree noh`, it adds what the paper's
+printed configuration lacks (docs/noh.md): the total-Lagrangian form (basis on the initial
+positions, density from the motion), mirror particles at the axis, and a compression
+viscosity. Run:
 
     python examples/gas/noh_cylindrical.py
 
@@ -14,7 +17,12 @@ import numpy as np
 import meshfree as mf
 
 
-def build(*, particles=800, kernel=None, basis=mf.basis.MSPH, a_cs=0.3, artificial_viscosity=None):
+# A viscous pressure from the radial compression rate (docs/noh.md): without it nothing
+# heats the cold gas on the axis.
+VISCOSITY = mf.dissipation.CompressionViscosity(alpha=1.0, beta=2.0)
+
+
+def build(*, particles=800, kernel=None, basis=mf.basis.MSPH, a_cs=0.3, artificial_viscosity=VISCOSITY):
     # ------------------------------------------------------------------ Resolution
     radius = np.linspace(0.0, 1.0, particles)
     spacing = radius[1] - radius[0]
@@ -32,19 +40,29 @@ def build(*, particles=800, kernel=None, basis=mf.basis.MSPH, a_cs=0.3, artifici
     # ------------------------------------------------------------------ Bodies
     gas = mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=5.0 / 3.0))
     # ------------------------------------------------------------------ Boundaries
-    boundaries = [mf.boundaries.SymmetryAxis()]
+    boundaries = [mf.boundaries.SymmetryAxis(mirror=True)]  # mirror images at -R for full supports
     # ------------------------------------------------------------------ Simulation
     return mf.Simulation(
         initial=initial,
         geometry=geometry,
         basis=basis(kernel=kernel if kernel is not None else mf.kernels.RevisedGaussian()),
         material=gas,
-        balance=mf.balance.BalanceLaws(artificial_viscosity=artificial_viscosity),
+        # Basis on the initial positions; density rho_0 / J from the motion (exact mass).
+        balance=mf.balance.BalanceLaws(artificial_viscosity=artificial_viscosity, lagrangian="total"),
         boundaries=boundaries,
-        smoother=mf.smoothers.ConservativeSmoothing(coefficient=a_cs, conserve_energy=True),
+        # The density follows from the positions, so only the velocity is smoothed; the kinetic
+        # energy the smoothing removes becomes heat.
+        smoother=mf.smoothers.ConservativeSmoothing(coefficient=a_cs, fields=("velocity",), conserve_energy=True),
         time_step=mf.timestepping.CourantTimeStep(number=0.2),
     )
 
 
 if __name__ == "__main__":
-    build().run(0.6)
+    from meshfree.problems.noh import exact_solution
+
+    simulation = build()
+    state = simulation.run(0.6)
+    radius = state.position[:, 0]
+    plateau = (radius > 0.08) & (radius < 0.17)
+    print(f"t = {state.time:.3g} after {state.step} steps; mean density over 0.08 < R < 0.17: "
+          f"{state.density[plateau].mean():.3f} (exact {exact_solution(radius[plateau], state.time)['density'].mean():.0f})")

@@ -8,7 +8,20 @@ With ``sigma = -P I + S`` and every spatial derivative from the basis builder:
     rho de/dt = sigma : D = -P div U + S : D                (3.4, 4.3)
 
 ``div U`` carries the geometry's curvature terms and their limits on the axis (see
-`meshfree.geometry`). For an isotropic stress the hoop terms of ``div sigma`` cancel, so a gas
+`meshfree.geometry`).
+
+Two Lagrangian formulations (``lagrangian=``):
+
+- ``"updated"`` (default): the basis is rebuilt on the current particle positions every step
+  and the density integrated from eq. 3.1.
+- ``"total"``: the basis is built once, on the reference (initial) positions X, with fixed
+  neighbours; the paper calls MSPH a total-Lagrangian method (section 1). Current gradients
+  follow by the chain rule ``grad_x f = grad_X f . F^-1`` with the deformation gradient
+  ``F = dx/dX`` from the same basis, and the density from the mass balance in the reference
+  configuration, ``rho = rho_0 / J`` with ``J`` the volume ratio of the geometry (for
+  cylindrical symmetry ``J = (R / R_0) dR/dR_0``), which conserves each particle's mass
+  exactly and stays consistent with where the particles are. The energy balance is unchanged
+  (eq. 3.4 with the mapped div U). For an isotropic stress the hoop terms of ``div sigma`` cancel, so a gas
 (no deviatoric stress) has ``rho dU/dt = -grad P`` in every geometry; the deviatoric stress
 enters wherever the material carries one.
 """
@@ -18,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from attrs import field, frozen, validators
 
-from .dissipation import ArtificialHeatConduction, MonaghanViscosity
+from .dissipation import ArtificialHeatConduction, ArtificialViscosity
 from .geometry import Geometry
 from .materials import Kinematics
 
@@ -30,13 +43,15 @@ class BalanceLaws:
     """Mass, momentum and (with ``energy=True``) energy balance.
 
     ``artificial_viscosity`` and ``heat_conduction`` are optional dissipation terms, off by
-    default (the paper's configuration).
+    default (the paper's configuration). ``lagrangian`` is ``"updated"`` or ``"total"`` (see
+    the module docstring).
     """
 
     energy: bool = True
-    artificial_viscosity: MonaghanViscosity | None = field(
-        default=None, validator=validators.optional(validators.instance_of(MonaghanViscosity))
+    artificial_viscosity: ArtificialViscosity | None = field(
+        default=None, validator=validators.optional(validators.instance_of(ArtificialViscosity))
     )
+    lagrangian: str = field(default="updated", validator=validators.in_(("updated", "total")))
     heat_conduction: ArtificialHeatConduction | None = field(
         default=None, validator=validators.optional(validators.instance_of(ArtificialHeatConduction))
     )
@@ -78,15 +93,16 @@ class BalanceLaws:
         full = geometry.full_velocity_gradient(velocity_gradient, state.velocity, state.position, on_axis)
         return Kinematics(velocity_gradient=velocity_gradient, full_velocity_gradient=full, divergence=divergence, on_axis=on_axis)
 
-    def viscous_rates(self, state, derivatives, geometry):
+    def viscous_rates(self, state, derivatives, geometry, kinematics: Kinematics):
         """(dU/dt, de/dt) of the artificial viscosity, or (0, 0) without one."""
         if self.artificial_viscosity is None:
             return 0.0, 0.0
-        return self.artificial_viscosity.rates(state, derivatives, geometry)
+        return self.artificial_viscosity.rates(state, derivatives, geometry, kinematics)
 
     def first_order_rates(self, state, derivatives, geometry, kinematics: Kinematics, viscous_heating) -> dict:
-        """d rho/dt (eq. 3.1) and, with energy, de/dt (eq. 3.4) from the current velocity."""
-        rates = {"density": -state.density * kinematics.divergence}
+        """d rho/dt (eq. 3.1; none in the total-Lagrangian form, whose density follows from the
+        positions) and, with energy, de/dt (eq. 3.4) from the current velocity."""
+        rates = {} if self.lagrangian == "total" else {"density": -state.density * kinematics.divergence}
         if self.energy:
             energy_rate = -state.pressure / state.density * kinematics.divergence + viscous_heating
             if "deviatoric_stress" in state:

@@ -100,7 +100,7 @@ def _plot_convergence(studies, output: Path) -> Path:
 def _noh(arguments) -> int:
     import json
 
-    from .dissipation import MonaghanViscosity
+    from .dissipation import ArtificialHeatConduction, CompressionViscosity, MonaghanViscosity
     from .problems import noh
     from .simulation import SimulationUnstable
 
@@ -110,8 +110,10 @@ def _noh(arguments) -> int:
         particles=arguments.particles,
         basis=arguments.basis,
         a_cs=arguments.a_cs,
-        artificial_viscosity=MonaghanViscosity() if arguments.artificial_viscosity else None,
-        mirror=arguments.mirror,
+        lagrangian=arguments.lagrangian,
+        artificial_viscosity={"compression": CompressionViscosity(), "monaghan": MonaghanViscosity(), "none": None}[arguments.viscosity],
+        mirror=not arguments.no_mirror,
+        heat_conduction=None if arguments.heat_conduction is None else ArtificialHeatConduction(alpha=arguments.heat_conduction),
         compression_number=arguments.compression_number,
         failure_directory=output,
     )
@@ -232,8 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
     noh.add_argument("--end-time", type=float, default=0.6, metavar="T")
     noh.add_argument("--basis", choices=("msph", "cspm", "sph"), default="msph")
     noh.add_argument("--a-cs", type=float, default=0.3, metavar="A", help="conservative smoothing coefficient")
-    noh.add_argument("--artificial-viscosity", action="store_true", help="add the pairwise Monaghan viscosity, alpha = 1, beta = 2 (off in the paper)")
-    noh.add_argument("--mirror", action="store_true", help="mirror particles across the axis (off in the paper)")
+    noh.add_argument("--lagrangian", choices=("total", "updated"), default="total",
+                     help="basis on the initial positions (total, default) or rebuilt every step (updated)")
+    noh.add_argument("--viscosity", choices=("compression", "monaghan", "none"), default="compression",
+                     help="artificial viscosity, alpha = 1, beta = 2 (default compression; none is the paper's "
+                          "printed configuration; monaghan needs --lagrangian updated)")
+    noh.add_argument("--no-mirror", action="store_true", help="no mirror particles across the axis (as in the paper)")
+    noh.add_argument("--heat-conduction", type=float, default=None, metavar="ALPHA",
+                     help="artificial heat conduction against wall heating, coefficient ALPHA (off in the paper)")
     noh.add_argument("--compression-number", type=float, default=None, metavar="C",
                      help="also limit dt to C / max|div U| (off in the paper)")
     noh.add_argument("--output", default="output/noh", metavar="DIR")
@@ -268,8 +276,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    arguments = build_parser().parse_args(argv)
-    return arguments.run(arguments)
+    parser = build_parser()
+    arguments = parser.parse_args(argv)
+    from .simulation import ConfigurationError
+
+    try:
+        return arguments.run(arguments)
+    except ConfigurationError as error:
+        parser.exit(2, f"meshfree {arguments.command}: {error}\n")
 
 
 if __name__ == "__main__":

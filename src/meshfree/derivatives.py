@@ -5,6 +5,10 @@ or a vector, which matters when the cloud is extended by mirror particles across
 axis (`mirrored_cloud`): a mirror carries its source's scalars unchanged and its source's
 vectors with the radial component reversed (``U_R`` is odd in R, everything else even).
 Components never see the mirror particles; they get arrays over the real particles only.
+
+`MappedDerivatives` gives the same interface in the total-Lagrangian formulation: a
+`Derivatives` built once on the reference positions X, and the current gradients by the
+chain rule ``grad_x f = grad_X f . F^-1``.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ from attrs import frozen
 from . import _assembly
 from .basis import BasisBuilder, Operators
 
-__all__ = ["MirroredCloud", "mirrored_cloud", "Derivatives"]
+__all__ = ["MirroredCloud", "mirrored_cloud", "Derivatives", "MappedDerivatives"]
 
 
 @frozen(kw_only=True)
@@ -116,3 +120,45 @@ class Derivatives:
         neighbors = self.operators.neighbors
         sums = self._real(_assembly.apply_weights(neighbors.offsets, neighbors.indices, self._shepard, stacked)[:, 0, :])
         return (sums[:, :-1] / sums[:, -1:]).reshape(values.shape)
+
+
+class MappedDerivatives:
+    """Gradients with respect to the current positions from a basis built on the reference
+    positions (the total-Lagrangian formulation, `meshfree.balance`).
+
+    ``reference`` is the `Derivatives` of the reference cloud and ``positions`` the current
+    positions of its real particles. The deformation gradient ``F[i, a, A] = dx_a/dX_A``
+    comes from the same shape functions (positions are vectors: the mirror images of a
+    particle at R sit at -R). Kernel averages (`shepard_average`) are taken with the
+    reference weights, over the fixed neighbours.
+    """
+
+    def __init__(self, reference: Derivatives, positions: np.ndarray):
+        self.reference = reference
+        self.builder = reference.builder
+        self.cloud = reference.cloud
+        self.operators = reference.operators
+        self.geometry = reference.geometry
+        self.deformation_gradient = reference.vector_gradient(positions)
+        determinant = (self.deformation_gradient[:, 0, 0] if positions.shape[1] == 1
+                       else np.linalg.det(self.deformation_gradient))
+        #: Particles whose neighbourhood has folded (det F <= 0): the mapping is lost there.
+        self.folded = np.flatnonzero(~(determinant > 0.0))
+        safe = self.deformation_gradient.copy()
+        safe[self.folded] = np.eye(positions.shape[1])
+        self._inverse = np.linalg.inv(safe)
+
+    def gradient(self, scalars: np.ndarray) -> np.ndarray:
+        grad = self.reference.gradient(scalars)  # (n, A) or (n, A, k)
+        if grad.ndim == 2:
+            return np.einsum("nA,nAa->na", grad, self._inverse)
+        return np.einsum("nAk,nAa->nak", grad, self._inverse)
+
+    def vector_gradient(self, vectors: np.ndarray) -> np.ndarray:
+        return np.einsum("naA,nAb->nab", self.reference.vector_gradient(vectors), self._inverse)
+
+    def tensor_gradient(self, tensors: np.ndarray) -> np.ndarray:
+        return np.einsum("nabC,nCc->nabc", self.reference.tensor_gradient(tensors), self._inverse)
+
+    def shepard_average(self, values: np.ndarray, *, vector: bool = False) -> np.ndarray:
+        return self.reference.shepard_average(values, vector=vector)

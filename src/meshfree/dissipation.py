@@ -1,22 +1,48 @@
 """Optional dissipation: artificial viscosity and artificial heat conduction.
 
-Both are off by default: the paper's MSPH runs use conservative smoothing as their only
-dissipation (Batra & Zhang 2008, section 4.1). The viscosity is a pairwise SPH sum; the heat
-conduction is written in continuum form on the basis builder's derivatives.
+All are off by default in `meshfree.balance.BalanceLaws`: the paper's MSPH runs use
+conservative smoothing as their only dissipation (Batra & Zhang 2008, section 4.1).
+
+- `MonaghanViscosity`: a pairwise SPH sum over the current neighbour pairs.
+- `CompressionViscosity`: a viscous pressure q from the strongest compression rate, in
+  continuum form on the basis builder's derivatives (any formulation, including the
+  total-Lagrangian one).
+- `ArtificialHeatConduction`: continuum form on the basis builder's derivatives.
 """
 
 from __future__ import annotations
+
+import abc
 
 import numpy as np
 from attrs import field, frozen, validators
 
 from . import _assembly
 
-__all__ = ["MonaghanViscosity", "ArtificialHeatConduction"]
+__all__ = ["ArtificialViscosity", "MonaghanViscosity", "CompressionViscosity", "ArtificialHeatConduction"]
 
 
 @frozen(kw_only=True)
-class MonaghanViscosity:
+class ArtificialViscosity(abc.ABC):
+    """Shock dissipation added to the momentum and energy balances.
+
+    ``rates(state, derivatives, geometry, kinematics)`` gives ``(dU/dt, de/dt)`` at the real
+    particles; ``pairwise`` says whether it sums over the current neighbour pairs (and so
+    needs the neighbours in the current configuration).
+    """
+
+    pairwise: bool = field(default=False, init=False)
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+    @abc.abstractmethod
+    def rates(self, state, derivatives, geometry, kinematics) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@frozen(kw_only=True)
+class MonaghanViscosity(ArtificialViscosity):
     """Monaghan's pairwise artificial viscosity (Monaghan 1992, eqs. 4.1-4.2), applied over the
     step's neighbour pairs:
 
@@ -33,8 +59,9 @@ class MonaghanViscosity:
 
     alpha: float = field(default=1.0, converter=float, validator=validators.ge(0.0))
     beta: float = field(default=2.0, converter=float, validator=validators.ge(0.0))
+    pairwise: bool = field(default=True, init=False)
 
-    def rates(self, state, derivatives, geometry) -> tuple[np.ndarray, np.ndarray]:
+    def rates(self, state, derivatives, geometry, kinematics=None) -> tuple[np.ndarray, np.ndarray]:
         """(dU/dt, de/dt) of the viscosity at the real particles."""
         cloud = derivatives.cloud
         kernel = derivatives.builder.kernel
@@ -51,6 +78,49 @@ class MonaghanViscosity:
             h, weights, neighbors.offsets, partners, w_dq, kernel.normalisation(geometry.dim),
             self.alpha, self.beta, cloud.real_count,
         )
+
+
+@frozen(kw_only=True)
+class CompressionViscosity(ArtificialViscosity):
+    """A viscous pressure from the strongest compression rate (von Neumann & Richtmyer 1950,
+    quadratic term; Landshoff 1955, linear term), added to the pressure in the momentum and
+    energy balances:
+
+        s = max(-lambda_min(sym grad U), 0),   q = rho h s (alpha c + beta h s)
+        dU/dt += -grad q / rho,                 de/dt += -(q / rho) div U
+
+    ``lambda_min`` is the smallest eigenvalue of the symmetric part of the velocity gradient
+    in the computational coordinates, without the hoop rate U_R / R. Following Wilkins
+    (1980, J. Comput. Phys. 36:281), q measures the compression along the direction of
+    strongest compression rather than div U: a gas converging uniformly onto an axis
+    (U_R = -1, div U = -1/R) is not shocked and must not be heated, and a q from div U heats
+    it ahead of the Noh shock. ``h`` is the current smoothing length. Typical values: alpha =
+    1, beta = 2. Its heating is exactly the work of q, so it conserves total energy as far as
+    the basis does.
+    """
+
+    alpha: float = field(default=1.0, converter=float, validator=validators.ge(0.0))
+    beta: float = field(default=2.0, converter=float, validator=validators.ge(0.0))
+
+    def viscous_pressure(self, state, kinematics) -> np.ndarray:
+        gradient = kinematics.velocity_gradient
+        symmetric = 0.5 * (gradient + np.swapaxes(gradient, 1, 2))
+        if symmetric.shape[1] == 1:
+            smallest = symmetric[:, 0, 0]
+        else:
+            smallest = np.linalg.eigvalsh(symmetric)[:, 0]
+        compression = np.maximum(-smallest, 0.0)
+        h = state.smoothing_length
+        return state.density * h * compression * (self.alpha * state.sound_speed + self.beta * h * compression)
+
+    def rates(self, state, derivatives, geometry, kinematics) -> tuple[np.ndarray, np.ndarray]:
+        """(dU/dt, de/dt) of the viscous pressure at the real particles."""
+        q = self.viscous_pressure(state, kinematics)
+        if not np.any(q):
+            return 0.0, 0.0
+        acceleration = -derivatives.gradient(q) / state.density[:, None]
+        heating = -q / state.density * kinematics.divergence
+        return acceleration, heating
 
 
 @frozen(kw_only=True)

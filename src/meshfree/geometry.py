@@ -86,6 +86,23 @@ class Geometry(abc.ABC):
         """Volume of a cell of edge ``width`` (in every coordinate) centred at each point,
         clipped at the axis: the inverse of `particle_spacing`."""
 
+    #: Curved directions whose stretch is R / R_0: 0 planar, 1 cylindrical or axisymmetric
+    #: (the hoop direction), 2 spherical.
+    curved_directions: ClassVar[int] = 0
+
+    def volume_ratio(self, deformation_gradient, points, reference_points, on_axis) -> np.ndarray:
+        """J = dV / dV_0 of the motion X -> x: ``det F`` over the computational coordinates
+        times the hoop stretch ``R / R_0`` of each curved direction, whose limit on the axis
+        (R = R_0 = 0) is ``dR/dR_0`` (L'Hospital, as for the hoop rate)."""
+        F = deformation_gradient
+        ratio = F[:, 0, 0].copy() if F.shape[1] == 1 else np.linalg.det(F)
+        if self.curved_directions:
+            axis = self.radial_axis
+            with np.errstate(divide="ignore", invalid="ignore"):
+                stretch = np.where(on_axis, F[:, axis, axis], points[:, axis] / np.where(on_axis, 1.0, reference_points[:, axis]))
+            ratio = ratio * stretch**self.curved_directions
+        return ratio
+
     def particle_spacing(self, points, volumes) -> np.ndarray:
         """The edge of the cell that has each particle's volume, ``cell_volume(x, D) = V``,
         solved by bisection (the cell volume grows with D): the local particle spacing."""
@@ -173,6 +190,10 @@ class _Radial(Geometry):
     ball: ClassVar[float]  # volume of the unit ball in k dimensions (per unit length for k = 2)
 
     @property
+    def curved_directions(self):
+        return self.space_dimension - 1
+
+    @property
     def dim(self):
         return 1
 
@@ -238,6 +259,7 @@ class Axisymmetric(Geometry):
     """
 
     radial_axis: int | None = field(default=0, init=False)
+    curved_directions = 1
 
     @property
     def dim(self):

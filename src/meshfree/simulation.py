@@ -21,7 +21,7 @@ from attrs import define, field, validators
 from .balance import BalanceLaws
 from .basis import BasisBuilder, IllConditionedMomentMatrix, NonFiniteField
 from .boundaries import Boundary
-from .derivatives import Derivatives, mirrored_cloud
+from .derivatives import Derivatives, MappedDerivatives, mirrored_cloud
 from .geometry import Geometry
 from .integrators import CentralDifference, Integrator
 from .materials import Material
@@ -105,6 +105,9 @@ class Simulation:
     initial_totals: dict = field(init=False, factory=dict)
     _first_dt: float | None = field(init=False, default=None, repr=False)
     _neighbor_cache: NeighborCache = field(init=False, repr=False)
+    #: Total-Lagrangian formulation: the basis of the reference positions and the reference
+    #: position, density and smoothing length of every particle.
+    _reference: dict | None = field(init=False, default=None, repr=False)
 
     def __attrs_post_init__(self):
         self._neighbor_cache = NeighborCache(skin=self.neighbor_skin)
@@ -114,7 +117,7 @@ class Simulation:
         for boundary in self.boundaries:
             boundary.initialise(self.state, self._on_axis)
         self._kinematics = self.balance.kinematics(self.state, self._derivatives, self.geometry, self._on_axis)
-        self._viscous = self.balance.viscous_rates(self.state, self._derivatives, self.geometry)
+        self._viscous = self.balance.viscous_rates(self.state, self._derivatives, self.geometry, self._kinematics)
         self.state.acceleration[...] = self.acceleration(self.state)
         self.initial_totals = self.totals()
 
@@ -146,6 +149,18 @@ class Simulation:
                 f"{' and '.join(readers[name])} read(s) {name!r}, which no component computes "
                 f"and the initial state does not set"
             )
+        if self.balance.lagrangian == "total":
+            viscosity = self.balance.artificial_viscosity
+            if viscosity is not None and viscosity.pairwise:
+                problems.append(
+                    f"{viscosity.name} (balance) sums over the current neighbour pairs, but the total-Lagrangian "
+                    f"balance keeps the neighbours of the reference positions: use CompressionViscosity"
+                )
+            if self.smoother is not None and "density" in self.smoother.writes:
+                problems.append(
+                    f"{type(self.smoother).__name__} (smoother) changes 'density', which the total-Lagrangian "
+                    f"balance computes from the positions: smooth fields=('velocity',) only"
+                )
         unused = given - set(readers) - computed
         for name in sorted(unused):
             problems.append(f"the initial state sets {name!r}, which no component of this scene uses")
@@ -182,10 +197,16 @@ class Simulation:
             boundary.constrain_velocity(state, self._on_axis)
 
     def prepare(self, state) -> None:
+        if self.balance.lagrangian == "total":
+            self._prepare_total_lagrangian(state)
+            return
         self._on_axis = self.geometry.on_axis(state.position, state.smoothing_length)
+        self._derivatives = self._derivatives_at(state)
+
+    def _derivatives_at(self, state, volumes=None) -> Derivatives:
         mirror = any(getattr(boundary, "mirror", False) for boundary in self.boundaries)
         cloud = mirrored_cloud(
-            state.position, state.mass / state.density, state.smoothing_length,
+            state.position, state.mass / state.density if volumes is None else volumes, state.smoothing_length,
             radial_axis=self.geometry.radial_axis if mirror else None,
             reach=self.basis.kernel.support * float(state.smoothing_length.max()),
             on_axis=self._on_axis,
@@ -193,11 +214,40 @@ class Simulation:
         neighbors = self._neighbor_cache.neighbors(
             cloud.points, self.basis.kernel.support * cloud.smoothing_length, key=cloud.sources.tobytes()
         )
-        self._derivatives = Derivatives(self.basis, cloud, self.geometry, neighbors)
+        return Derivatives(self.basis, cloud, self.geometry, neighbors)
+
+    def _prepare_total_lagrangian(self, state) -> None:
+        """The basis of the reference positions (built at the first call, at t = 0), the
+        deformation gradient, and from it the density rho_0 / J and the smoothing length
+        h_0 (det F)**(1/d) (balance module docstring).
+
+        The reference basis weighs the particles by their planar-equivalent volumes D**d in
+        the reference coordinates (D the local spacing; `Geometry.particle_spacing`): its sums
+        approximate integrals over dX, the measure of the coordinates it differentiates in.
+        MSPH and CSPM are exact for any positive weights; plain SPH is not, and ring weights
+        would tilt its gradients near the axis (F would not start at the identity)."""
+        if self._reference is None:
+            self._on_axis = self.geometry.on_axis(state.position, state.smoothing_length)
+            spacing = self.geometry.particle_spacing(state.position, state.mass / state.density)
+            self._reference = {
+                "derivatives": self._derivatives_at(state, volumes=spacing**state.dim),
+                "position": state.position.copy(),
+                "density": state.density.copy(),
+                "smoothing_length": state.smoothing_length.copy(),
+            }
+        reference = self._reference
+        mapped = MappedDerivatives(reference["derivatives"], state.position)
+        deformation = mapped.deformation_gradient
+        ratio = self.geometry.volume_ratio(deformation, state.position, reference["position"], self._on_axis)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            state.density[...] = reference["density"] / ratio
+        stretch = deformation[:, 0, 0] if state.dim == 1 else np.linalg.det(deformation)
+        state.smoothing_length[...] = reference["smoothing_length"] * np.abs(stretch) ** (1.0 / state.dim)
+        self._derivatives = mapped
 
     def first_order_rates(self, state) -> dict:
         self._kinematics = self.balance.kinematics(state, self._derivatives, self.geometry, self._on_axis)
-        self._viscous = self.balance.viscous_rates(state, self._derivatives, self.geometry)
+        self._viscous = self.balance.viscous_rates(state, self._derivatives, self.geometry, self._kinematics)
         return self.balance.first_order_rates(state, self._derivatives, self.geometry, self._kinematics, self._viscous[1])
 
     def update_material(self, state, dt) -> None:
@@ -242,16 +292,23 @@ class Simulation:
         return None
 
     def _non_physical(self, state):
-        bad = state.density <= 0.0
-        if bad.any():
-            particle = int(np.flatnonzero(bad)[0])
-            return particle, "density", f"{float(state.density[particle])} is not positive"
         axis = self.geometry.radial_axis
         if axis is not None:
             bad = state.position[:, axis] < 0.0
             if bad.any():
                 particle = int(np.flatnonzero(bad)[0])
                 return particle, "position", f"radius {float(state.position[particle, axis])} crossed the axis"
+        folded = getattr(self._derivatives, "folded", ())
+        if len(folded):
+            particle = int(folded[0])
+            return particle, "deformation gradient", (
+                f"det F = {float(np.linalg.det(self._derivatives.deformation_gradient[particle])):.3g} <= 0: "
+                f"the particles around it have changed order"
+            )
+        bad = ~(state.density > 0.0)
+        if bad.any():
+            particle = int(np.flatnonzero(bad)[0])
+            return particle, "density", f"{float(state.density[particle])} is not positive"
         return None
 
     def run(

@@ -44,16 +44,20 @@ def test_bad_problem_parameters_are_named():
         noh.build(particles=3)
 
 
-def test_reduced_noh_run_with_mirror_particles(tmp_path):
-    """200 particles to t = 0.1 with mirror particles at the axis and the compression limit
-    on the time step: the shock has left the axis at about the exact speed, the gas ahead of
-    it is undisturbed, mass is exact and total energy is kept within 1 %."""
-    assert main(["noh", "--particles", "200", "--end-time", "0.1", "--mirror", "--compression-number", "0.1",
-                 "--output", str(tmp_path), "--quiet"]) == 0
-    summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["status"] == "finished"
-    assert summary["shock_radius"] == pytest.approx(0.1 / 3, abs=0.015)
-    assert summary["l1_radial_velocity"] < 0.01
+def _run(tmp_path, *options):
+    assert main(["noh", *options, "--output", str(tmp_path), "--quiet"]) == 0
+    return json.loads((tmp_path / "summary.json").read_text())
+
+
+def test_reduced_noh_run(tmp_path):
+    """200 particles to t = 0.6 with the defaults (total-Lagrangian MSPH, compression
+    viscosity, conservative smoothing): the shock within 0.015 of t/3, the plateau within
+    12 % of 16, the gas ahead of the shock moving at -1, mass exact, total energy within 1 %."""
+    summary = _run(tmp_path, "--particles", "200")
+    assert summary["status"] == "finished" and summary["steps"] > 0
+    assert summary["shock_radius"] == pytest.approx(0.2, abs=0.015)
+    assert summary["plateau_mean_density"] == pytest.approx(16.0, rel=0.12)
+    assert summary["l1_radial_velocity"] < 0.1
     assert summary["mass_end"] == summary["mass_start"]
     assert abs(summary["total_energy_relative_change"]) < 0.01
     header = (tmp_path / "profile.csv").read_text().splitlines()[0]
@@ -61,10 +65,57 @@ def test_reduced_noh_run_with_mirror_particles(tmp_path):
     assert (tmp_path / "noh.png").stat().st_size > 20_000
 
 
+def test_l1_density_error_falls_with_resolution(tmp_path):
+    """Observed order of the L1 density error from 100 to 200 particles: at least 0.7
+    (first order is what a shock allows)."""
+    coarse = _run(tmp_path / "100", "--particles", "100")["l1_density"]
+    fine = _run(tmp_path / "200", "--particles", "200")["l1_density"]
+    order = np.log2(coarse / fine)
+    print(f"L1 density {coarse:.4f} -> {fine:.4f}: observed order {order:.2f}")
+    assert order > 0.7
+
+
 def test_paper_configuration_reports_where_it_goes_unstable(tmp_path):
-    """The paper's settings (no mirror, no compression limit): the particle next to the axis
-    crosses it within a few steps; the command says so and keeps the last good state."""
-    assert main(["noh", "--particles", "100", "--output", str(tmp_path), "--quiet"]) == 1
+    """The paper's printed configuration (no viscosity): nothing heats the gas on the axis,
+    so the particle next to it crosses within a few steps; the command says so and keeps the
+    last good state."""
+    assert main(["noh", "--particles", "100", "--viscosity", "none", "--output", str(tmp_path), "--quiet"]) == 1
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "unstable" and summary["particle"] == 1
+    assert "crossed the axis" in summary["message"]
     assert (tmp_path / "last_good_state.npz").exists()
+
+
+def test_pairwise_viscosity_with_the_total_lagrangian_basis_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as caught:
+        main(["noh", "--particles", "50", "--viscosity", "monaghan", "--output", str(tmp_path), "--quiet"])
+    assert caught.value.code == 2
+    assert "MonaghanViscosity (balance) sums over the current neighbour pairs" in capsys.readouterr().err
+
+
+def test_updated_lagrangian_variant_runs(tmp_path):
+    """The updated-Lagrangian form (basis rebuilt every step, continuity-equation density)
+    stays available and runs; docs/noh.md reports how far its shock lags."""
+    summary = _run(tmp_path, "--particles", "100", "--end-time", "0.1", "--lagrangian", "updated",
+                   "--compression-number", "0.1")
+    assert summary["status"] == "finished"
+    assert summary["mass_end"] == summary["mass_start"]
+
+
+@pytest.mark.validation
+def test_paper_noh_run_against_the_exact_solution(tmp_path):
+    """800 particles to t = 0.6 with the defaults (issue criteria): shock within 0.01 of
+    0.2, mean density over 0.08 < R < 0.17 within 8 % of 16; the three bases side by side."""
+    summaries = {basis: _run(tmp_path / basis, "--basis", basis) for basis in ("msph", "cspm", "sph")}
+    for summary in summaries.values():
+        for key in ("l1_density", "l1_pressure", "l1_radial_velocity", "l1_specific_energy",
+                    "shock_radius", "particles", "steps", "wall_seconds"):
+            assert key in summary
+    msph = summaries["msph"]
+    assert msph["particles"] == 800
+    assert msph["shock_radius"] == pytest.approx(0.2, abs=0.01)
+    assert msph["plateau_mean_density"] == pytest.approx(16.0, rel=0.08)
+    assert msph["mass_end"] == msph["mass_start"]
+    assert abs(msph["total_energy_relative_change"]) < 0.01
+    # The higher-order basis is the more accurate one.
+    assert msph["l1_density"] < summaries["cspm"]["l1_density"] < summaries["sph"]["l1_density"]

@@ -20,7 +20,7 @@ import numpy as np
 from .. import basis as basis_module
 from ..balance import BalanceLaws
 from ..boundaries import SymmetryAxis
-from ..dissipation import MonaghanViscosity
+from ..dissipation import ArtificialHeatConduction, ArtificialViscosity, CompressionViscosity
 from ..eos import IdealGasEOS
 from ..geometry import CylindricalRadial
 from ..kernels import RevisedGaussian
@@ -54,6 +54,9 @@ def exact_solution(radius, time: float) -> dict[str, np.ndarray]:
     }
 
 
+_DEFAULT = object()
+
+
 def build(
     *,
     particles: int = 800,
@@ -61,20 +64,35 @@ def build(
     a_cs: float = 0.3,
     kernel=None,
     smoothing_ratio: float = 1.5,
-    artificial_viscosity: MonaghanViscosity | None = None,
-    mirror: bool = False,
+    lagrangian: str = "total",
+    artificial_viscosity: ArtificialViscosity | None = _DEFAULT,
+    mirror: bool = True,
+    heat_conduction: ArtificialHeatConduction | None = None,
     compression_number: float | None = None,
     failure_directory=".",
 ) -> Simulation:
-    """The paper's Noh scene: ``particles`` uniformly spaced on 0 <= R <= 1 (one on the axis),
-    ring masses of the tributary annuli (exact total mass pi), h = 1.5 spacings, conservative
-    smoothing of density and velocity with coefficient ``a_cs`` that deposits the kinetic
-    energy it removes as heat (without which the cold gas is never heated), no artificial
-    viscosity."""
+    """The Noh scene of the paper (section 4.1): ``particles`` uniformly spaced on
+    0 <= R <= 1 (one on the axis), ring masses of the tributary annuli (exact total mass pi),
+    revised Gauss kernel, h = 1.5 spacings, the chosen basis, conservative smoothing with
+    coefficient ``a_cs`` that deposits the kinetic energy it removes as heat, C_cfl = 0.2.
+
+    Defaults that the paper does not state (docs/noh.md says why each is needed):
+    ``lagrangian="total"`` (the basis on the initial positions, density from the motion),
+    mirror particles at the axis, and ``CompressionViscosity(alpha=1, beta=2)``; pass
+    ``artificial_viscosity=None`` for the paper's printed configuration, in which nothing
+    heats the cold gas on the axis. In the total-Lagrangian form the smoothing acts on the
+    velocity only, since the density follows from the positions; in the updated form it acts
+    on density and velocity, as in eq. 3.23. ``heat_conduction`` (off by default, as in the
+    paper) is the remedy for wall heating the paper names.
+    """
     if particles < 10:
         raise ValueError(f"particles must be at least 10, got {particles!r}")
     if basis not in BASES:
         raise ValueError(f"basis must be one of {sorted(BASES)}, got {basis!r}")
+    if lagrangian not in ("total", "updated"):
+        raise ValueError(f"lagrangian must be 'total' or 'updated', got {lagrangian!r}")
+    if artificial_viscosity is _DEFAULT:
+        artificial_viscosity = CompressionViscosity(alpha=1.0, beta=2.0)
     kernel = kernel if kernel is not None else RevisedGaussian()
     geometry = CylindricalRadial()
     radius = np.linspace(0.0, 1.0, particles)
@@ -94,9 +112,12 @@ def build(
         geometry=geometry,
         basis=BASES[basis](kernel=kernel),
         material=IdealGas(eos=IdealGasEOS(gamma=GAMMA)),
-        balance=BalanceLaws(artificial_viscosity=artificial_viscosity),
+        balance=BalanceLaws(artificial_viscosity=artificial_viscosity, heat_conduction=heat_conduction, lagrangian=lagrangian),
         boundaries=[SymmetryAxis(mirror=mirror)],
-        smoother=ConservativeSmoothing(coefficient=a_cs, conserve_energy=True),
+        smoother=ConservativeSmoothing(
+            coefficient=a_cs, conserve_energy=True,
+            fields=("velocity",) if lagrangian == "total" else ("density", "velocity"),
+        ),
         time_step=CourantTimeStep(number=0.2, compression_number=compression_number),
         failure_directory=failure_directory,
     )
@@ -208,6 +229,8 @@ def plot(computed, time, path: Path) -> Path:
     for axis in axes[1]:
         axis.set_xlabel("R")
     axes[0, 0].legend()
+    for axis in axes[1]:
+        axis.set_xlim(0.0, min(1.0, 1.25 * float(np.max(computed["radius"]))))
     figure.suptitle(f"Cylindrical Noh problem at t = {time:.3g}")
     figure.tight_layout()
     figure.savefig(path, dpi=120)
