@@ -8,22 +8,22 @@ With ``sigma = -P I + S`` and every spatial derivative from the basis builder:
     rho de/dt = sigma : D = -P div U + S : D                (3.4, 4.3)
 
 ``div U`` carries the geometry's curvature terms and their limits on the axis (see
-`meshfree.geometry`).
+`meshfree.geometry`). For an isotropic stress the hoop terms of ``div sigma`` cancel, so a gas
+(no deviatoric stress) has ``rho dU/dt = -grad P`` in every geometry; the deviatoric stress
+enters wherever the material carries one.
 
 Two Lagrangian formulations (``lagrangian=``):
 
 - ``"updated"`` (default): the basis is rebuilt on the current particle positions every step
   and the density integrated from eq. 3.1.
 - ``"total"``: the basis is built once, on the reference (initial) positions X, with fixed
-  neighbours; the paper calls MSPH a total-Lagrangian method (section 1). Current gradients
-  follow by the chain rule ``grad_x f = grad_X f . F^-1`` with the deformation gradient
-  ``F = dx/dX`` from the same basis, and the density from the mass balance in the reference
-  configuration, ``rho = rho_0 / J`` with ``J`` the volume ratio of the geometry (for
-  cylindrical symmetry ``J = (R / R_0) dR/dR_0``), which conserves each particle's mass
-  exactly and stays consistent with where the particles are. The energy balance is unchanged
-  (eq. 3.4 with the mapped div U). For an isotropic stress the hoop terms of ``div sigma`` cancel, so a gas
-(no deviatoric stress) has ``rho dU/dt = -grad P`` in every geometry; the deviatoric stress
-enters wherever the material carries one.
+  neighbours. Current gradients follow by the chain rule ``grad_x f = grad_X f . F^-1``
+  with the deformation gradient ``F = dx/dX`` from the same basis, and the density from the
+  mass balance in the reference configuration, ``rho = rho_0 / J`` with ``J`` the volume
+  ratio of the geometry (for cylindrical symmetry ``J = (R / R_0) dR/dR_0``), which conserves
+  each particle's mass exactly and stays consistent with where the particles are. The
+  energy balance is unchanged (eq. 3.4 with the mapped div U). The paper calls MSPH, "like its predecessor the SPH
+  method, total Lagrangian" (section 1) without giving the formulation; this is ours.
 """
 
 from __future__ import annotations
