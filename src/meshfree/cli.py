@@ -114,6 +114,7 @@ def _noh(arguments) -> int:
         artificial_viscosity={"compression": CompressionViscosity(), "monaghan": MonaghanViscosity(), "none": None}[arguments.viscosity],
         mirror=not arguments.no_mirror,
         heat_conduction=None if arguments.heat_conduction is None else ArtificialHeatConduction(alpha=arguments.heat_conduction),
+        courant_number=arguments.cfl,
         compression_number=arguments.compression_number,
         failure_directory=output,
     )
@@ -242,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     noh.add_argument("--no-mirror", action="store_true", help="no mirror particles across the axis (as in the paper)")
     noh.add_argument("--heat-conduction", type=float, default=None, metavar="ALPHA",
                      help="artificial heat conduction against wall heating, coefficient ALPHA (off in the paper)")
+    noh.add_argument("--cfl", type=float, default=0.2, metavar="C", help="Courant number of eq. 3.22 (default 0.2)")
     noh.add_argument("--compression-number", type=float, default=None, metavar="C",
                      help="also limit dt to C / max|div U| (off in the paper)")
     noh.add_argument("--output", default="output/noh", metavar="DIR")

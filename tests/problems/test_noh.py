@@ -75,6 +75,16 @@ def test_l1_density_error_falls_with_resolution(tmp_path):
     assert order > 0.7
 
 
+def test_energy_error_is_the_time_discretisation(tmp_path):
+    """Halving the Courant number (0.2 -> 0.1, 200 particles) shrinks the total-energy error
+    at an observed order of at least 0.6 in dt: the loss comes from the explicit update."""
+    coarse = abs(_run(tmp_path / "c2", "--particles", "200", "--cfl", "0.2")["total_energy_relative_change"])
+    fine = abs(_run(tmp_path / "c1", "--particles", "200", "--cfl", "0.1")["total_energy_relative_change"])
+    order = np.log2(coarse / fine)
+    print(f"energy error {coarse:.2e} -> {fine:.2e}: observed order in dt {order:.2f}")
+    assert order > 0.6
+
+
 def test_paper_configuration_reports_where_it_goes_unstable(tmp_path):
     """The paper's printed configuration (no viscosity): nothing heats the gas on the axis,
     so the particle next to it crosses within a few steps; the command says so and keeps the

@@ -68,13 +68,15 @@ def build(
     artificial_viscosity: ArtificialViscosity | None = _DEFAULT,
     mirror: bool = True,
     heat_conduction: ArtificialHeatConduction | None = None,
+    courant_number: float = 0.2,
     compression_number: float | None = None,
     failure_directory=".",
 ) -> Simulation:
     """The Noh scene of the paper (section 4.1): ``particles`` uniformly spaced on
     0 <= R <= 1 (one on the axis), ring masses of the tributary annuli (exact total mass pi),
     revised Gauss kernel, h = 1.5 spacings, the chosen basis, conservative smoothing with
-    coefficient ``a_cs`` that deposits the kinetic energy it removes as heat, C_cfl = 0.2.
+    coefficient ``a_cs`` that deposits the kinetic energy it removes as heat, C_cfl =
+    ``courant_number`` (0.2, eq. 3.22).
 
     Defaults that the paper does not state (docs/noh.md says why each is needed):
     ``lagrangian="total"`` (the basis on the initial positions, density from the motion),
@@ -118,7 +120,7 @@ def build(
             coefficient=a_cs, conserve_energy=True,
             fields=("velocity",) if lagrangian == "total" else ("density", "velocity"),
         ),
-        time_step=CourantTimeStep(number=0.2, compression_number=compression_number),
+        time_step=CourantTimeStep(number=courant_number, compression_number=compression_number),
         failure_directory=failure_directory,
     )
 
