@@ -176,3 +176,44 @@ def test_total_lagrangian_refuses_a_pairwise_viscosity_and_density_smoothing():
     message = str(caught.value)
     assert "MonaghanViscosity (balance) sums over the current neighbour pairs" in message
     assert "ConservativeSmoothing (smoother) changes 'density'" in message
+
+
+def _spherical_noh(particles):
+    """Noh's implosion with spherical symmetry, composed from the same components as the
+    cylindrical scene: exact post-shock density ((gamma + 1) / (gamma - 1))**3 = 64, shock at t/3."""
+    radius = np.linspace(0.0, 1.0, particles)
+    spacing = radius[1] - radius[0]
+    geometry = mf.geometry.SphericalRadial()
+    simulation = mf.Simulation(
+        initial={
+            "position": radius[:, None], "velocity": np.where(radius > 0.0, -1.0, 0.0)[:, None],
+            "mass": geometry.lattice_volumes(radius[:, None], spacing, [0.0], [1.0]),
+            "density": np.ones(particles), "specific_energy": np.zeros(particles),
+            "smoothing_length": 1.5 * spacing,
+        },
+        geometry=geometry,
+        basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+        material=mf.materials.IdealGas(),
+        balance=mf.balance.BalanceLaws(lagrangian="total", artificial_viscosity=mf.dissipation.CompressionViscosity()),
+        boundaries=[mf.boundaries.SymmetryAxis(mirror=True)],
+        smoother=mf.smoothers.ConservativeSmoothing(coefficient=0.3, fields=("velocity",), conserve_energy=True),
+    )
+    state = simulation.run(0.6, progress=False)
+    r = state.position[:, 0]
+    plateau = float(state.density[(r > 0.08) & (r < 0.17)].mean())
+    order = np.argsort(r)
+    # Outermost crossing of 40, midpoint of the exact jump from (1 + t/R_s)**2 = 16 to 64.
+    shock = float(r[order][np.flatnonzero(state.density[order] >= 40.0)[-1]])
+    return simulation, plateau, shock
+
+
+def test_spherical_noh_converges_toward_the_exact_plateau():
+    """The balance laws are written once for every geometry: the spherical implosion, which
+    the paper does not run, comes out with its shock near 0.2 and a plateau density that
+    approaches 64 as the particles double (200: 46.3, 400: 54.4)."""
+    _, coarse_plateau, _ = _spherical_noh(200)
+    simulation, plateau, shock = _spherical_noh(400)
+    assert shock == pytest.approx(0.2, abs=0.02)
+    assert plateau == pytest.approx(64.0, rel=0.2)
+    assert abs(plateau - 64.0) < 0.75 * abs(coarse_plateau - 64.0)
+    assert simulation.totals()["mass"] == simulation.initial_totals["mass"]
