@@ -102,22 +102,25 @@ def _noh(arguments) -> int:
 
     from .dissipation import ArtificialHeatConduction, CompressionViscosity, MonaghanViscosity
     from .problems import noh
-    from .simulation import SimulationUnstable
+    from .simulation import ConfigurationError, SimulationUnstable
 
     output = Path(arguments.output)
     output.mkdir(parents=True, exist_ok=True)
-    simulation = noh.build(
-        particles=arguments.particles,
-        basis=arguments.basis,
-        a_cs=arguments.a_cs,
-        lagrangian=arguments.lagrangian,
-        artificial_viscosity={"compression": CompressionViscosity(), "monaghan": MonaghanViscosity(), "none": None}[arguments.viscosity],
-        mirror=not arguments.no_mirror,
-        heat_conduction=None if arguments.heat_conduction is None else ArtificialHeatConduction(alpha=arguments.heat_conduction),
-        courant_number=arguments.cfl,
-        compression_number=arguments.compression_number,
-        failure_directory=output,
-    )
+    try:
+        simulation = noh.build(
+            particles=arguments.particles,
+            basis=arguments.basis,
+            a_cs=arguments.a_cs,
+            lagrangian=arguments.lagrangian,
+            artificial_viscosity={"compression": CompressionViscosity(), "monaghan": MonaghanViscosity(), "none": None}[arguments.viscosity],
+            mirror=not arguments.no_mirror,
+            heat_conduction=None if arguments.heat_conduction is None else ArtificialHeatConduction(alpha=arguments.heat_conduction),
+            courant_number=arguments.cfl,
+            compression_number=arguments.compression_number,
+            failure_directory=output,
+        )
+    except ValueError as error:  # a bad option value, named by the component that refused it
+        raise ConfigurationError(str(error)) from None
     start = time.perf_counter()
     try:
         simulation.run(arguments.end_time, progress=not arguments.quiet)

@@ -19,11 +19,16 @@ class CourantTimeStep:
     ``h / (c + |U|)`` does not.
     """
 
-    number: float = field(default=0.2, converter=float, validator=[validators.gt(0.0), validators.le(1.0)])
+    number: float = field(default=0.2, converter=float)
     maximum: float = field(default=np.inf, converter=float, validator=validators.gt(0.0))
     compression_number: float | None = field(default=None, validator=validators.optional(validators.gt(0.0)))
 
     reads = frozenset({"smoothing_length", "sound_speed", "velocity"})
+
+    @number.validator
+    def _courant_range(self, attribute, value):
+        if not 0.0 < value <= 1.0:
+            raise ValueError(f"Courant number C_cfl must be in (0, 1], got {value!r}")
 
     @property
     def name(self) -> str:

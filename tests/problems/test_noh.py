@@ -96,6 +96,19 @@ def test_paper_configuration_reports_where_it_goes_unstable(tmp_path):
     assert (tmp_path / "last_good_state.npz").exists()
 
 
+@pytest.mark.parametrize(
+    "option, message",
+    [(["--a-cs", "0.9"], "a_cs must be in (0, 0.5], got 0.9"), (["--cfl", "2"], "C_cfl must be in (0, 1], got 2.0"),
+     (["--particles", "3"], "particles must be at least 10, got 3")],
+)
+def test_bad_option_values_are_named_without_a_traceback(tmp_path, capsys, option, message):
+    with pytest.raises(SystemExit) as caught:
+        main(["noh", *option, "--output", str(tmp_path), "--quiet"])
+    assert caught.value.code == 2
+    error = capsys.readouterr().err
+    assert message in error and "Traceback" not in error
+
+
 def test_pairwise_viscosity_with_the_total_lagrangian_basis_is_refused(tmp_path, capsys):
     with pytest.raises(SystemExit) as caught:
         main(["noh", "--particles", "50", "--viscosity", "monaghan", "--output", str(tmp_path), "--quiet"])
