@@ -66,7 +66,9 @@ class Simulation:
     ----------
     initial : mapping of field name to array (or scalar, broadcast): every field that is
         advanced in time or read without being computed (position, velocity, mass, density,
-        smoothing length, and specific energy when the energy equation is carried).
+        smoothing length, and specific energy when the energy equation is carried). With a
+        total-Lagrangian balance the initial positions, density and smoothing length are the
+        reference ones, from which density and smoothing length follow at every step.
     geometry, basis, material : the coordinates, the basis builder and the constitutive model.
     balance : the balance laws (default: mass, momentum and energy, no artificial dissipation).
     boundaries : boundary conditions, applied in order.
