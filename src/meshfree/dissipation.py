@@ -83,8 +83,8 @@ class MonaghanViscosity(ArtificialViscosity):
 @frozen(kw_only=True)
 class CompressionViscosity(ArtificialViscosity):
     """A viscous pressure from the strongest compression rate (von Neumann & Richtmyer 1950,
-    quadratic term; Landshoff 1955, linear term), added to the pressure in the momentum and
-    energy balances:
+    J. Appl. Phys. 21:232, quadratic term; Landshoff 1955, Los Alamos report LA-1930, linear
+    term), added to the pressure in the momentum and energy balances:
 
         s = max(-lambda_min(sym grad U), 0),   q = rho h s (alpha c + beta h s)
         dU/dt += -grad q / rho,                 de/dt += -(q / rho) div U
