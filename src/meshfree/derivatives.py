@@ -140,10 +140,11 @@ class MappedDerivatives:
         self.operators = reference.operators
         self.geometry = reference.geometry
         self.deformation_gradient = reference.vector_gradient(positions)
-        determinant = (self.deformation_gradient[:, 0, 0] if positions.shape[1] == 1
-                       else np.linalg.det(self.deformation_gradient))
+        #: det F over the computational coordinates.
+        self.determinant = (self.deformation_gradient[:, 0, 0].copy() if positions.shape[1] == 1
+                            else np.linalg.det(self.deformation_gradient))
         #: Particles whose neighbourhood has folded (det F <= 0): the mapping is lost there.
-        self.folded = np.flatnonzero(~(determinant > 0.0))
+        self.folded = np.flatnonzero(~(self.determinant > 0.0))
         safe = self.deformation_gradient.copy()
         safe[self.folded] = np.eye(positions.shape[1])
         self._inverse = np.linalg.inv(safe)

@@ -243,8 +243,7 @@ class Simulation:
         ratio = self.geometry.volume_ratio(deformation, state.position, reference["position"], self._on_axis)
         with np.errstate(divide="ignore", invalid="ignore"):
             state.density[...] = reference["density"] / ratio
-        stretch = deformation[:, 0, 0] if state.dim == 1 else np.linalg.det(deformation)
-        state.smoothing_length[...] = reference["smoothing_length"] * np.abs(stretch) ** (1.0 / state.dim)
+        state.smoothing_length[...] = reference["smoothing_length"] * np.abs(mapped.determinant) ** (1.0 / state.dim)
         self._derivatives = mapped
 
     def first_order_rates(self, state) -> dict:
@@ -304,7 +303,7 @@ class Simulation:
         if len(folded):
             particle = int(folded[0])
             return particle, "deformation gradient", (
-                f"det F = {float(np.linalg.det(self._derivatives.deformation_gradient[particle])):.3g} <= 0: "
+                f"det F = {float(self._derivatives.determinant[particle]):.3g} <= 0: "
                 f"the particles around it have changed order"
             )
         bad = ~(state.density > 0.0)
