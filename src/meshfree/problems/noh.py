@@ -54,7 +54,8 @@ def exact_solution(radius, time: float) -> dict[str, np.ndarray]:
     }
 
 
-_DEFAULT = object()
+#: The scene's default viscosity (docs/noh.md: without one nothing heats the gas on the axis).
+DEFAULT_VISCOSITY = CompressionViscosity(alpha=1.0, beta=2.0)
 
 
 def build(
@@ -65,7 +66,7 @@ def build(
     kernel=None,
     smoothing_ratio: float = 1.5,
     lagrangian: str = "total",
-    artificial_viscosity: ArtificialViscosity | None = _DEFAULT,
+    artificial_viscosity: ArtificialViscosity | None = DEFAULT_VISCOSITY,
     mirror: bool = True,
     heat_conduction: ArtificialHeatConduction | None = None,
     courant_number: float = 0.2,
@@ -93,8 +94,6 @@ def build(
         raise ValueError(f"basis must be one of {sorted(BASES)}, got {basis!r}")
     if lagrangian not in ("total", "updated"):
         raise ValueError(f"lagrangian must be 'total' or 'updated', got {lagrangian!r}")
-    if artificial_viscosity is _DEFAULT:
-        artificial_viscosity = CompressionViscosity(alpha=1.0, beta=2.0)
     kernel = kernel if kernel is not None else RevisedGaussian()
     geometry = CylindricalRadial()
     radius = np.linspace(0.0, 1.0, particles)
