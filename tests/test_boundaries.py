@@ -18,7 +18,7 @@ def coarse_rod():
 def test_surface_particles_and_normals_of_the_undeformed_rod(coarse_rod):
     simulation = coarse_rod
     state = simulation.state
-    normals, surface = surface_normals(state, simulation._derivatives, simulation.geometry)
+    normals, surface = surface_normals(state, simulation.workspace.derivatives, simulation.geometry)
     r, z = state.position[:, 0], state.position[:, 1]
     radius, length = r.max(), z.max()
     outside = np.isclose(r, radius) | np.isclose(z, 0.0) | np.isclose(z, length)
@@ -35,9 +35,9 @@ def test_traction_free_projection_zeroes_the_surface_traction(coarse_rod):
     simulation = coarse_rod
     state = simulation.state
     stress = np.tile(np.array([[3.0, 1.0, 0.0], [1.0, -2.0, 0.0], [0.0, 0.0, 5.0]]), (state.particle_count, 1, 1))
-    normals, surface = surface_normals(state, simulation._derivatives, simulation.geometry)
+    normals, surface = surface_normals(state, simulation.workspace.derivatives, simulation.geometry)
     contact = state.in_contact > 0.5
-    TractionFree().adjust_stress(state, stress, simulation._derivatives, simulation._on_axis)
+    TractionFree().adjust_stress(state, stress, simulation.workspace.derivatives, simulation.workspace.on_axis)
     free = surface & ~contact
     traction = np.einsum("nab,nb->na", stress[free, :2, :2], normals[free])
     np.testing.assert_allclose(traction, 0.0, atol=1e-12)

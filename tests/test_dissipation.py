@@ -51,7 +51,8 @@ def test_sod_shock_tube_with_msph_and_monaghan_viscosity():
         geometry=geometry,
         basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
         material=mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=gamma)),
-        balance=mf.balance.BalanceLaws(artificial_viscosity=mf.dissipation.MonaghanViscosity()),
+        formulation=mf.formulations.UpdatedLagrangian(
+            balance=mf.balance.BalanceLaws(artificial_viscosity=mf.dissipation.MonaghanViscosity())),
     )
     simulation.run(0.15, progress=False)
     state = simulation.state
@@ -80,9 +81,10 @@ def test_artificial_heat_conduction_flattens_an_energy_bump():
         geometry=geometry,
         basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
         material=mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=1.4)),
-        balance=mf.balance.BalanceLaws(heat_conduction=mf.dissipation.ArtificialHeatConduction(alpha=1.0)),
+        formulation=mf.formulations.UpdatedLagrangian(
+            balance=mf.balance.BalanceLaws(heat_conduction=mf.dissipation.ArtificialHeatConduction(alpha=1.0))),
     )
-    rates = simulation.first_order_rates(simulation.state)
+    rates = simulation.workspace.first_order_rates(simulation.state)
     conduction = rates["specific_energy"]  # the gas is at rest: only the conduction term acts
     centre = n // 2
     assert conduction[centre] < 0.0

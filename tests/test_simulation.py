@@ -48,7 +48,7 @@ def test_a_gas_scene_carries_exactly_the_fields_it_needs():
 def test_missing_initial_field_names_the_reader_and_the_field():
     scene = _gas_scene()
     del scene["initial"]["specific_energy"]
-    with pytest.raises(ConfigurationError, match=r"IdealGas \(material\) and BalanceLaws \(balance\) read\(s\) 'specific_energy'"):
+    with pytest.raises(ConfigurationError, match=r"IdealGas \(material\) and UpdatedLagrangian \(formulation\) read\(s\) 'specific_energy'"):
         mf.Simulation(**scene)
 
 
@@ -150,7 +150,7 @@ def _radial_expansion(**balance):
         geometry=geometry,
         basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
         material=mf.materials.IdealGas(),
-        balance=mf.balance.BalanceLaws(lagrangian="total", **balance),
+        formulation=mf.formulations.TotalLagrangian(balance=mf.balance.BalanceLaws(**balance)),
         boundaries=[mf.boundaries.SymmetryAxis(mirror=True)],
     )
 
@@ -194,7 +194,8 @@ def _spherical_noh(particles):
         geometry=geometry,
         basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
         material=mf.materials.IdealGas(),
-        balance=mf.balance.BalanceLaws(lagrangian="total", artificial_viscosity=mf.dissipation.CompressionViscosity()),
+        formulation=mf.formulations.TotalLagrangian(
+            balance=mf.balance.BalanceLaws(artificial_viscosity=mf.dissipation.CompressionViscosity())),
         boundaries=[mf.boundaries.SymmetryAxis(mirror=True)],
         smoother=mf.smoothers.ConservativeSmoothing(coefficient=0.3, fields=("velocity",), conserve_energy=True),
     )

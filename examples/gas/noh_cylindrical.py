@@ -48,7 +48,8 @@ def build(*, particles=800, kernel=None, basis=mf.basis.MSPH, a_cs=0.3, artifici
         basis=basis(kernel=kernel if kernel is not None else mf.kernels.RevisedGaussian()),
         material=gas,
         # Basis on the initial positions; density rho_0 / J from the motion (exact mass).
-        balance=mf.balance.BalanceLaws(artificial_viscosity=artificial_viscosity, lagrangian="total"),
+        formulation=mf.formulations.TotalLagrangian(
+            balance=mf.balance.BalanceLaws(artificial_viscosity=artificial_viscosity)),
         boundaries=boundaries,
         # The density follows from the positions, so only the velocity is smoothed; the kinetic
         # energy the smoothing removes becomes heat.

@@ -12,11 +12,11 @@ With ``sigma = -P I + S`` and every spatial derivative from the basis builder:
 (no deviatoric stress) has ``rho dU/dt = -grad P`` in every geometry; the deviatoric stress
 enters wherever the material carries one.
 
-Two Lagrangian formulations (``lagrangian=``):
+Two Lagrangian formulations evaluate them (`meshfree.formulations.collocation`):
 
-- ``"updated"`` (default): the basis is rebuilt on the current particle positions every step
+- `UpdatedLagrangian`: the basis is rebuilt on the current particle positions every step
   and the density integrated from eq. 3.1.
-- ``"total"``: the basis is built once, on the reference (initial) positions X, with fixed
+- `TotalLagrangian`: the basis is built once, on the reference (initial) positions X, with fixed
   neighbours. Current gradients follow by the chain rule ``grad_x f = grad_X f . F^-1``
   with the deformation gradient ``F = dx/dX`` from the same basis, and the density from the
   mass balance in the reference configuration, ``rho = rho_0 / J`` with ``J`` the volume
@@ -43,15 +43,14 @@ class BalanceLaws:
     """Mass, momentum and (with ``energy=True``) energy balance.
 
     ``artificial_viscosity`` and ``heat_conduction`` are optional dissipation terms, off by
-    default (the paper's configuration). ``lagrangian`` is ``"updated"`` or ``"total"`` (see
-    the module docstring).
+    default (the paper's configuration). The formulation that evaluates them (module
+    docstring) is a separate component.
     """
 
     energy: bool = True
     artificial_viscosity: ArtificialViscosity | None = field(
         default=None, validator=validators.optional(validators.instance_of(ArtificialViscosity))
     )
-    lagrangian: str = field(default="updated", validator=validators.in_(("updated", "total")))
     heat_conduction: ArtificialHeatConduction | None = field(
         default=None, validator=validators.optional(validators.instance_of(ArtificialHeatConduction))
     )
@@ -99,10 +98,11 @@ class BalanceLaws:
             return 0.0, 0.0
         return self.artificial_viscosity.rates(state, derivatives, geometry, kinematics)
 
-    def first_order_rates(self, state, derivatives, geometry, kinematics: Kinematics, viscous_heating) -> dict:
-        """d rho/dt (eq. 3.1; none in the total-Lagrangian form, whose density follows from the
-        positions) and, with energy, de/dt (eq. 3.4) from the current velocity."""
-        rates = {} if self.lagrangian == "total" else {"density": -state.density * kinematics.divergence}
+    def first_order_rates(self, state, derivatives, geometry, kinematics: Kinematics, viscous_heating, *,
+                          density: bool = True) -> dict:
+        """d rho/dt (eq. 3.1; ``density=False`` in the total-Lagrangian form, whose density
+        follows from the positions) and, with energy, de/dt (eq. 3.4) from the current velocity."""
+        rates = {"density": -state.density * kinematics.divergence} if density else {}
         if self.energy:
             energy_rate = -state.pressure / state.density * kinematics.divergence + viscous_heating
             if "deviatoric_stress" in state:

@@ -38,7 +38,7 @@ import numpy as np
 import scipy.sparse
 from attrs import field, frozen, validators
 
-from . import _assembly
+from . import _basis_loops
 from .kernels import Kernel
 from .neighbors import NeighborList, find_neighbors
 
@@ -159,7 +159,7 @@ class Operators:
         single = fields.ndim == 1
         columns = np.ascontiguousarray(fields.reshape(n, -1))
         weights = np.ascontiguousarray(self.weights[rows])
-        out = _assembly.apply_weights(self.neighbors.offsets, self.neighbors.indices, weights, columns)
+        out = _basis_loops.apply_weights(self.neighbors.offsets, self.neighbors.indices, weights, columns)
         return out, single
 
     def value(self, f) -> np.ndarray:
@@ -175,7 +175,7 @@ class Operators:
     def hessian(self, f) -> np.ndarray:
         """Hessian of ``f``, symmetric: shape (n, d, d) or (n, d, d, k)."""
         out, single = self._apply("hessian", f)
-        axes = _assembly.second_derivative_axes(self.dim)
+        axes = _basis_loops.second_derivative_axes(self.dim)
         full = np.empty((out.shape[0], self.dim, self.dim, out.shape[2]))
         for k, (a, b) in enumerate(axes):
             full[:, a, b] = out[:, k]
@@ -254,7 +254,7 @@ class BasisBuilder(abc.ABC):
             raise ValueError(
                 f"neighbors covers {neighbors.particle_count} particles, the cloud has {points.shape[0]}"
             )
-        q = _assembly.pair_distances(points, h, neighbors.offsets, neighbors.indices)
+        q = _basis_loops.pair_distances(points, h, neighbors.offsets, neighbors.indices)
         w, dw, d2w = self.kernel.profiles(q)
         # w'(q)/q tends to w''(0) at q = 0 for a kernel with a smooth peak (w'(0) = 0).
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -327,7 +327,7 @@ class SPH(BasisBuilder):
 
 def _sph_fill(kernel, cloud, particles, weights):
     sigma = kernel.normalisation(cloud.points.shape[1])
-    _assembly.sph_weights(
+    _basis_loops.sph_weights(
         cloud.points, cloud.volumes, cloud.smoothing_length, cloud.neighbors.offsets, cloud.neighbors.indices,
         cloud.w, cloud.dw_over_q, sigma, cloud.rows, particles, weights,
     )
@@ -382,7 +382,7 @@ class _TaylorCorrected(BasisBuilder):
 
     @staticmethod
     def _corrected_fill(cloud, order, particles, weights, condition):
-        _assembly.corrected_weights(
+        _basis_loops.corrected_weights(
             cloud.points, cloud.volumes, cloud.smoothing_length, cloud.neighbors.offsets, cloud.neighbors.indices,
             cloud.w, cloud.dw_over_q, cloud.d2w, order, cloud.rows, particles, numba.get_num_threads(),
             weights, condition,

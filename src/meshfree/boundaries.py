@@ -9,10 +9,9 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+import numba
 import numpy as np
 from attrs import field, frozen, validators
-
-from . import _assembly
 
 from .components import Component
 
@@ -74,8 +73,7 @@ class SymmetryAxis(Boundary):
         return frozenset({"velocity"})
 
     def constrain_velocity(self, state, on_axis):
-        if np.any(on_axis):
-            state.velocity[on_axis, 0] = 0.0
+        _zero_where(state.velocity, on_axis, 0)
 
     def after_step(self, state, on_axis):
         self.constrain_velocity(state, on_axis)
@@ -98,7 +96,7 @@ def surface_normals(state, derivatives, geometry, threshold: float = 0.25):
     operators = derivatives.operators
     neighbors = operators.neighbors
     spacing = geometry.particle_spacing(state.position, state.mass / state.density)
-    colour, beyond = _assembly.colour_gradient(
+    colour, beyond = _colour_gradient(
         cloud.points, neighbors.offsets, neighbors.indices, operators.pair_q, operators.pair_dw,
         cloud.smoothing_length, cloud.scalars(spacing**geometry.dim),
         derivatives.builder.kernel.normalisation(geometry.dim), cloud.real_count,
@@ -231,13 +229,62 @@ class PenaltyAnvil(Boundary):
         return np.maximum(self.position - state.position[:, self.axis], 0.0)
 
     def _mark(self, state):
-        state.in_contact[...] = state.position[:, self.axis] <= self.position
+        np.less_equal(state.position[:, self.axis], self.position, out=state.in_contact)
 
     def add_acceleration(self, state, acceleration):
-        acceleration[:, self.axis] += state.contact_stiffness * self._penetration(state) / state.mass
+        _add_penalty_force(state.position, state.contact_stiffness, state.mass, self.axis, self.position, acceleration)
 
     def after_step(self, state, on_axis):
         self._mark(state)
 
     def energy_terms(self, state):
         return {"contact": float((0.5 * state.contact_stiffness * self._penetration(state) ** 2).sum())}
+
+
+@numba.njit(cache=True, parallel=True)
+def _colour_gradient(points, offsets, indices, pair_q, pair_dw, smoothing_length, weights, sigma, real_count):
+    """c_i = -sum_j weights_j grad_i W_ij over the stored pairs, and, per particle, how far its
+    farthest neighbour lies beyond it along c_i (see `meshfree.boundaries.surface_normals`)."""
+    dim = points.shape[1]
+    colour = np.zeros((real_count, dim))
+    beyond = np.full(real_count, -np.inf)
+    for i in numba.prange(real_count):
+        h = smoothing_length[i]
+        scale = sigma / h ** (dim + 1)
+        for p in range(offsets[i], offsets[i + 1]):
+            q = pair_q[p]
+            if q <= 0.0:
+                continue
+            j = indices[p]
+            factor = -weights[j] * scale * pair_dw[p] / (q * h)
+            for a in range(dim):
+                colour[i, a] += factor * (points[i, a] - points[j, a])
+        norm = 0.0
+        for a in range(dim):
+            norm += colour[i, a] * colour[i, a]
+        norm = np.sqrt(norm)
+        if norm == 0.0:
+            continue
+        for p in range(offsets[i], offsets[i + 1]):
+            j = indices[p]
+            projection = 0.0
+            for a in range(dim):
+                projection += (points[j, a] - points[i, a]) * colour[i, a] / norm
+            beyond[i] = max(beyond[i], projection)
+    return colour, beyond
+
+
+@numba.njit(cache=True, parallel=True)
+def _add_penalty_force(position, stiffness, mass, axis, plane, acceleration):
+    """a_axis += k g / m with the penetration g = max(plane - x_axis, 0) (`PenaltyAnvil`)."""
+    for i in numba.prange(mass.size):
+        gap = plane - position[i, axis]
+        if gap > 0.0:
+            acceleration[i, axis] += stiffness[i] * gap / mass[i]
+
+
+@numba.njit(cache=True)
+def _zero_where(values, mask, component):
+    for i in range(mask.size):
+        if mask[i]:
+            values[i, component] = 0.0

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from attrs import frozen
 
-from . import _assembly
+from . import _basis_loops
 from .basis import BasisBuilder, Operators
 
 __all__ = ["MirroredCloud", "mirrored_cloud", "Derivatives", "MappedDerivatives"]
@@ -118,7 +118,7 @@ class Derivatives:
         n_all = extended.shape[0]
         stacked = np.column_stack([extended.reshape(n_all, -1), np.ones(n_all)])
         neighbors = self.operators.neighbors
-        sums = self._real(_assembly.apply_weights(neighbors.offsets, neighbors.indices, self._shepard, stacked)[:, 0, :])
+        sums = self._real(_basis_loops.apply_weights(neighbors.offsets, neighbors.indices, self._shepard, stacked)[:, 0, :])
         return (sums[:, :-1] / sums[:, -1:]).reshape(values.shape)
 
 

@@ -9,17 +9,17 @@ conservative smoothing as their only dissipation (Batra & Zhang 2008, section 4.
   total-Lagrangian one).
 - `ArtificialHeatConduction`: continuum form on the basis builder's derivatives.
 - `BulkViscosity` and `HourglassViscosity`: the stabilisation of the variational solid
-  formulation (`meshfree.formulation.VariationalSolid`), whose work is deposited as heat.
+  formulation (`meshfree.formulations.VariationalSolid`), whose work is deposited as heat.
 """
 
 from __future__ import annotations
 
 import abc
 
+import numba
 import numpy as np
 from attrs import field, frozen, validators
 
-from . import _assembly
 
 __all__ = [
     "ArtificialViscosity", "MonaghanViscosity", "CompressionViscosity", "ArtificialHeatConduction",
@@ -78,7 +78,7 @@ class MonaghanViscosity(ArtificialViscosity):
         owners, partners = neighbors.owners(), neighbors.indices
         r = np.linalg.norm(points[owners] - points[partners], axis=1)
         _, w_dq, _ = kernel.profiles(r / (0.5 * (h[owners] + h[partners])))
-        return _assembly.monaghan_viscosity(
+        return _monaghan_viscosity(
             points, cloud.vectors(state.velocity), cloud.scalars(state.density), cloud.scalars(state.sound_speed),
             h, weights, neighbors.offsets, partners, w_dq, kernel.normalisation(geometry.dim),
             self.alpha, self.beta, cloud.real_count,
@@ -170,10 +170,17 @@ class BulkViscosity:
             self.linear * sound_speed + self.quadratic * smoothing_length * compression)
 
 
+@numba.njit(cache=True)
+def bulk_viscous_pressure(density, sound_speed, smoothing_length, divergence, linear, quadratic):
+    """`BulkViscosity.viscous_pressure` of one particle, for the compiled solid step."""
+    compression = max(-divergence, 0.0)
+    return density * smoothing_length * compression * (linear * sound_speed + quadratic * smoothing_length * compression)
+
+
 @frozen(kw_only=True)
 class HourglassViscosity:
     """Viscous control of the modes that a particle's gradient does not see
-    (`meshfree.formulation`): the Rayleigh dissipation function
+    (`meshfree.formulations.variational`): the Rayleigh dissipation function
 
         D = 1/2 sum_i V0_i mu_i sum_j w_ij |Fdot_i X_ij - v_ij|^2 / |X_ij|^2,
         mu_i = coefficient * rho_i c_i h_i,
@@ -186,3 +193,47 @@ class HourglassViscosity:
     """
 
     coefficient: float = field(default=0.1, converter=float, validator=validators.ge(0.0))
+
+
+@numba.njit(cache=True, parallel=True)
+def _monaghan_viscosity(points, velocity, density, sound_speed, smoothing_length, weights, offsets, indices,
+                       w_dq, sigma, alpha, beta, real_count):
+    """Monaghan's pairwise artificial viscosity (Monaghan 1992, eqs. 4.1-4.2).
+
+    Pi_ij = (-alpha c_ij mu_ij + beta mu_ij**2) / rho_ij where v_ij . x_ij < 0, with
+    mu_ij = h_ij v_ij . x_ij / (r_ij**2 + 0.01 h_ij**2) and pair means c_ij, rho_ij, h_ij;
+    dU_i/dt = -sum_j m_j Pi_ij grad_i W_ij and de_i/dt = 1/2 sum_j m_j Pi_ij v_ij . grad_i W_ij,
+    with m_j = rho_j * weights_j. ``w_dq`` is the kernel's dw/dq at q = r_ij / h_ij per pair.
+    """
+    dim = points.shape[1]
+    acceleration = np.zeros((real_count, dim))
+    energy_rate = np.zeros(real_count)
+    for i in numba.prange(real_count):
+        for p in range(offsets[i], offsets[i + 1]):
+            j = indices[p]
+            if j == i:
+                continue
+            v_dot_x = 0.0
+            r2 = 0.0
+            for a in range(dim):
+                dx = points[i, a] - points[j, a]
+                v_dot_x += (velocity[i, a] - velocity[j, a]) * dx
+                r2 += dx * dx
+            if v_dot_x >= 0.0:
+                continue
+            h = 0.5 * (smoothing_length[i] + smoothing_length[j])
+            r = np.sqrt(r2)
+            mu = h * v_dot_x / (r2 + 0.01 * h * h)
+            c = 0.5 * (sound_speed[i] + sound_speed[j])
+            rho = 0.5 * (density[i] + density[j])
+            pi_ij = (-alpha * c * mu + beta * mu * mu) / rho
+            # grad_i W_ij = sigma / h**(dim+1) w'(q) (x_i - x_j) / r
+            factor = sigma / h ** (dim + 1) * w_dq[p] / r
+            m_j = density[j] * weights[j]
+            work = 0.0
+            for a in range(dim):
+                grad = factor * (points[i, a] - points[j, a])
+                acceleration[i, a] -= m_j * pi_ij * grad
+                work += (velocity[i, a] - velocity[j, a]) * grad
+            energy_rate[i] += 0.5 * m_j * pi_ij * work
+    return acceleration, energy_rate

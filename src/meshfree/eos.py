@@ -16,6 +16,7 @@ from __future__ import annotations
 import abc
 from typing import ClassVar
 
+import numba
 import numpy as np
 from attrs import field, frozen, validators
 
@@ -36,6 +37,10 @@ class EOS(abc.ABC):
     @abc.abstractmethod
     def sound_speed(self, density: np.ndarray, specific_energy: np.ndarray | None) -> np.ndarray:
         """Adiabatic sound speed c [m/s]."""
+
+    def pressure_into(self, density, specific_energy, out) -> None:
+        """P into ``out`` (the default evaluates `pressure`; the built-in laws are compiled)."""
+        out[...] = self.pressure(density, specific_energy)
 
 
 @frozen(kw_only=True)
@@ -73,3 +78,13 @@ class LinearBulk(EOS):
 
     def sound_speed(self, density, specific_energy=None):
         return np.sqrt(self.bulk_modulus / density)
+
+    def pressure_into(self, density, specific_energy, out) -> None:
+        _linear_bulk_pressure(density, self.bulk_modulus, self.reference_density, out)
+
+
+@numba.njit(cache=True, parallel=True)
+def _linear_bulk_pressure(density, bulk_modulus, reference_density, out):
+    """P = K (rho / rho_0 - 1) per particle (eq. 3.17)."""
+    for p in numba.prange(out.size):
+        out[p] = bulk_modulus * (density[p] / reference_density - 1.0)

@@ -1,20 +1,22 @@
 """Time integrators.
 
-An `Integrator` advances the state by one step through a small system interface that the
-`Simulation` provides (numbered as called by the central-difference scheme):
+An `Integrator` advances the state by one step through the system interface of the
+formulation's workspace (`meshfree.formulations.base`), numbered as called by the
+central-difference scheme:
 
 1. ``constrain_velocity(state)``: the boundaries' essential velocity conditions;
-2. ``prepare(state)``: rebuild the basis operators at the current positions;
+2. ``prepare(state)``: kinematics at the current positions;
 3. ``first_order_rates(state)``: rates of the fields integrated to first order (density,
    specific energy), from the current velocity;
 4. ``update_material(state, dt)``: the constitutive update at the end of the step;
-5. ``acceleration(state)``: dU/dt at the end of the step.
+5. ``acceleration(state, out)``: dU/dt at the end of the step.
 """
 
 from __future__ import annotations
 
 import abc
 
+import numba
 import numpy as np
 from attrs import define, field
 
@@ -48,6 +50,10 @@ class Integrator(abc.ABC):
         """The velocity at the same time as the positions (for output and energy accounts)."""
         return state.velocity
 
+    def kinetic_energy(self, state) -> float:
+        """Kinetic energy [J] of the synchronised velocity."""
+        return _kinetic_energy(state.mass, state.velocity, state.acceleration, 0.0)
+
     @abc.abstractmethod
     def _advance(self, state, system, dt: float) -> None: ...
 
@@ -67,9 +73,9 @@ class CentralDifference(Integrator):
 
     def _advance(self, state, system, dt):
         kick = 0.5 * dt if self.last_dt is None else 0.5 * (self.last_dt + dt)
-        state.velocity[...] += kick * state.acceleration
+        _add_scaled(state.velocity, state.acceleration, kick)
         system.constrain_velocity(state)
-        state.position[...] += dt * state.velocity
+        _add_scaled(state.position, state.velocity, dt)
         system.prepare(state)
         for name, rate in system.first_order_rates(state).items():
             if name == "density":
@@ -79,10 +85,35 @@ class CentralDifference(Integrator):
             else:
                 state.arrays[name][...] += dt * rate
         system.update_material(state, dt)
-        state.acceleration[...] = system.acceleration(state)
+        system.acceleration(state, state.acceleration)
 
     def synchronised_velocity(self, state):
         # U^{n+1} = U^{n+1/2} + dt/2 a^{n+1}
         if self.last_dt is None:
             return state.velocity
         return state.velocity + 0.5 * self.last_dt * state.acceleration
+
+    def kinetic_energy(self, state) -> float:
+        half_step = 0.0 if self.last_dt is None else 0.5 * self.last_dt
+        return _kinetic_energy(state.mass, state.velocity, state.acceleration, half_step)
+
+
+@numba.njit(cache=True, parallel=True)
+def _add_scaled(target, values, factor):
+    """target += factor * values, for (n, d) arrays."""
+    for i in numba.prange(target.shape[0]):
+        for a in range(target.shape[1]):
+            target[i, a] += factor * values[i, a]
+
+
+@numba.njit(cache=True)
+def _kinetic_energy(mass, velocity, acceleration, half_step):
+    """sum 1/2 m |U + half_step a|^2."""
+    total = 0.0
+    for i in range(mass.size):
+        speed2 = 0.0
+        for a in range(velocity.shape[1]):
+            u = velocity[i, a] + half_step * acceleration[i, a]
+            speed2 += u * u
+        total += 0.5 * mass[i] * speed2
+    return total

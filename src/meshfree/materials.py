@@ -18,15 +18,15 @@ from __future__ import annotations
 
 import abc
 
+import numba
 import numpy as np
 from attrs import field, frozen, validators
 
-from . import _assembly
 from .eos import EOS, IdealGasEOS, LinearBulk
 from .particles import ParticleState
 
 __all__ = ["Material", "Kinematics", "IdealGas", "J2Plasticity", "JohnsonCook", "VonMisesLinearHardening",
-           "flow_stress_johnson_cook"]
+           "flow_stress_johnson_cook", "scratch_array"]
 
 
 @frozen(kw_only=True)
@@ -34,12 +34,25 @@ class Kinematics:
     """What the balance laws computed this step and hand to the material: the velocity
     gradient ``L[i, a, b] = dU_a/dx_b`` in the computational coordinates, the (n, 3, 3)
     physical one (`Geometry.full_velocity_gradient`) and the divergence of U with its
-    curvature terms."""
+    curvature terms. ``scratch`` keeps a material's work arrays between steps where the
+    formulation hands the same `Kinematics` to every step (`scratch_array`)."""
 
     velocity_gradient: object
     full_velocity_gradient: object
     divergence: object
     on_axis: object
+    scratch: dict = field(factory=dict, eq=False, repr=False)
+
+
+def scratch_array(kinematics: Kinematics | None, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """A work array of ``shape`` kept in ``kinematics.scratch`` under ``name`` (allocated
+    once, then reused: its content is not kept from one call to the next)."""
+    if kinematics is None:
+        return np.empty(shape)
+    array = kinematics.scratch.get(name)
+    if array is None or array.shape != shape:
+        array = kinematics.scratch[name] = np.empty(shape)
+    return array
 
 
 @frozen(kw_only=True)
@@ -183,39 +196,35 @@ class J2Plasticity(Material):
     def flow_stress(self, plastic_strain, strain_rate, temperature) -> np.ndarray:
         """sigma_Y [Pa]."""
 
+    def flow_stress_into(self, plastic_strain, strain_rate, temperature, out) -> None:
+        """sigma_Y into ``out``; subclasses with a compiled flow stress override this (the
+        default evaluates `flow_stress`)."""
+        out[...] = self.flow_stress(plastic_strain, strain_rate, temperature)
+
     def wave_speed(self, density) -> np.ndarray:
         return np.sqrt((self.eos.bulk_modulus + 4.0 / 3.0 * self.shear_modulus) / density)
 
     def update(self, state, kinematics, dt):
-        state.pressure[...] = self.eos.pressure(state.density)
-        state.sound_speed[...] = self.wave_speed(state.density)
+        self.eos.pressure_into(state.density, None, state.pressure)
+        _wave_speed(state.density, self.eos.bulk_modulus + 4.0 / 3.0 * self.shear_modulus, state.sound_speed)
         if kinematics is None or dt == 0.0:
             return
-        self.return_map(state, kinematics.full_velocity_gradient, dt)
+        self.return_map(state, kinematics.full_velocity_gradient, dt, kinematics)
 
-    def return_map(self, state, full_velocity_gradient, dt) -> None:
-        """Steps 1-4 of the class docstring on the state's tensors, in place."""
+    def return_map(self, state, full_velocity_gradient, dt, kinematics=None) -> None:
+        """Steps 1-4 of the class docstring on the state's tensors, in place (compiled loops;
+        the flow stress is the subclass's)."""
         gradient = np.ascontiguousarray(full_velocity_gradient, dtype=np.float64)
-        stress = state.deviatoric_stress
         n = gradient.shape[0]
-        trial, equivalent, rate = np.empty((n, 3, 3)), np.empty(n), np.empty(n)
-        _assembly.jaumann_trial_stress(gradient, stress, self.shear_modulus, float(dt), trial, equivalent, rate)
-        yield_stress = self.flow_stress(state.plastic_strain, rate, state.temperature)
-        plastic = equivalent > yield_stress
-        with np.errstate(divide="ignore", invalid="ignore"):
-            scale = np.where(plastic, yield_stress / equivalent, 1.0)
-        strain_rate = 0.5 * (gradient + np.swapaxes(gradient, 1, 2))
-        power_before = np.einsum("nij,nij->n", stress, strain_rate)
-        energy_before = np.einsum("nij,nij->n", stress, stress)
-        stress[...] = scale[:, None, None] * trial
-        power_after = np.einsum("nij,nij->n", stress, strain_rate)
-        energy_after = np.einsum("nij,nij->n", stress, stress)
-        increment = np.where(plastic, (equivalent - yield_stress) / (3.0 * self.shear_modulus), 0.0)
-        state.plastic_strain[...] += increment
-        dissipation = 0.5 * (power_before + power_after) * dt - (energy_after - energy_before) / (4.0 * self.shear_modulus)
-        work = np.where(plastic, dissipation, 0.0) / state.density  # per unit mass
-        state.plastic_work[...] += work
-        state.temperature[...] += self.taylor_quinney * work / self.specific_heat
+        trial = scratch_array(kinematics, "trial_stress", (n, 3, 3))
+        equivalent = scratch_array(kinematics, "trial_equivalent_stress", (n,))
+        rate = scratch_array(kinematics, "effective_strain_rate", (n,))
+        yield_stress = scratch_array(kinematics, "flow_stress", (n,))
+        _jaumann_trial_stress(gradient, state.deviatoric_stress, self.shear_modulus, float(dt), trial, equivalent, rate)
+        self.flow_stress_into(state.plastic_strain, rate, state.temperature, yield_stress)
+        _radial_return(gradient, trial, equivalent, yield_stress, state.density, self.shear_modulus, float(dt),
+                       self.taylor_quinney / self.specific_heat, state.deviatoric_stress, state.plastic_strain,
+                       state.plastic_work, state.temperature)
 
     def elastic_energy(self, state) -> np.ndarray:
         """Stored elastic energy per particle [J]: ``S:S / (4 mu)`` per unit current volume,
@@ -232,7 +241,7 @@ class J2Plasticity(Material):
         return {"elastic": float(self.elastic_energy(state).sum()), "plastic_work": plastic}
 
     def deposit_heat(self, state, specific_heat):
-        state.temperature[...] += specific_heat / self.specific_heat
+        _add_scaled(state.temperature, specific_heat, 1.0 / self.specific_heat)
 
 
 @frozen(kw_only=True)
@@ -270,6 +279,13 @@ class JohnsonCook(J2Plasticity):
         """sigma_Y (eq. 3.7), with the clamps of the class docstring."""
         return flow_stress_johnson_cook(self, plastic_strain, strain_rate, temperature)
 
+    def flow_stress_into(self, plastic_strain, strain_rate, temperature, out) -> None:
+        _johnson_cook_flow_stress(
+            plastic_strain, strain_rate, temperature, self.yield_stress, self.hardening_modulus,
+            self.hardening_exponent, self.strain_rate_coefficient, self.reference_strain_rate,
+            self.thermal_exponent, self.room_temperature, self.melt_temperature, out,
+        )
+
 
 @frozen(kw_only=True)
 class VonMisesLinearHardening(J2Plasticity):
@@ -284,6 +300,9 @@ class VonMisesLinearHardening(J2Plasticity):
     def flow_stress(self, plastic_strain, strain_rate, temperature) -> np.ndarray:
         return self.yield_stress + self.hardening_modulus * plastic_strain
 
+    def flow_stress_into(self, plastic_strain, strain_rate, temperature, out) -> None:
+        _linear_flow_stress(plastic_strain, self.yield_stress, self.hardening_modulus, out)
+
 
 def flow_stress_johnson_cook(material, plastic_strain, strain_rate, temperature):
     """(A + B eps_p**n)(1 + C ln(max(rate / rate_0, 1)))(1 - T*^m), T* clamped to [0, 1]."""
@@ -293,3 +312,128 @@ def flow_stress_johnson_cook(material, plastic_strain, strain_rate, temperature)
         (temperature - material.room_temperature) / (material.melt_temperature - material.room_temperature), 0.0, 1.0
     )
     return hardening * rate_factor * (1.0 - homologous**material.thermal_exponent)
+
+
+# ---------------------------------------------------------------------- compiled loops
+@numba.njit(cache=True, parallel=True)
+def _jaumann_trial_stress(gradient, stress, shear_modulus, dt, trial, equivalent, rate):
+    """Objective trial deviatoric stress ``S* = Q S Q^T + 2 mu dev(D) dt`` with the
+    Hughes-Winget rotation ``Q = I + 2 (A + A A) / (1 + A:A / 2)``, ``A = dt W / 2``; its von
+    Mises equivalent sqrt(3/2 S*:S*) and the effective strain rate sqrt(2/3 dev(D):dev(D))
+    (see `J2Plasticity`)."""
+    n = gradient.shape[0]
+    for p in numba.prange(n):
+        d = np.empty((3, 3))
+        a = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                d[i, j] = 0.5 * (gradient[p, i, j] + gradient[p, j, i])
+                a[i, j] = 0.25 * dt * (gradient[p, i, j] - gradient[p, j, i])
+        volumetric = (d[0, 0] + d[1, 1] + d[2, 2]) / 3.0
+        for i in range(3):
+            d[i, i] -= volumetric
+        norm_a = 0.0
+        for i in range(3):
+            for j in range(3):
+                norm_a += a[i, j] * a[i, j]
+        factor = 2.0 / (1.0 + 0.5 * norm_a)
+        q = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                aa = 0.0
+                for k in range(3):
+                    aa += a[i, k] * a[k, j]
+                q[i, j] = (1.0 if i == j else 0.0) + factor * (a[i, j] + aa)
+        qs = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for k in range(3):
+                    s += q[i, k] * stress[p, k, j]
+                qs[i, j] = s
+        trace = 0.0
+        for i in range(3):
+            for j in range(3):
+                s = 0.0
+                for k in range(3):
+                    s += qs[i, k] * q[j, k]
+                trial[p, i, j] = s + 2.0 * shear_modulus * dt * d[i, j]
+            trace += trial[p, i, i]
+        # Remove the round-off trace, so that S stays deviatoric over millions of steps.
+        for i in range(3):
+            trial[p, i, i] -= trace / 3.0
+        s2 = 0.0
+        d2 = 0.0
+        for i in range(3):
+            for j in range(3):
+                s2 += trial[p, i, j] * trial[p, i, j]
+                d2 += d[i, j] * d[i, j]
+        equivalent[p] = np.sqrt(1.5 * s2)
+        rate[p] = np.sqrt(2.0 / 3.0 * d2)
+
+
+@numba.njit(cache=True, parallel=True)
+def _radial_return(gradient, trial, equivalent, yield_stress, density, shear_modulus, dt, heating, stress,
+                   plastic_strain, plastic_work, temperature):
+    """Steps 2-4 of `J2Plasticity`: S = min(sigma_Y / S_eq, 1) S*, the plastic strain
+    increment, and in a plastic step the plastic work (trapezoidal stress power less the
+    change of S:S / (4 mu)) per unit mass, of which ``heating`` = beta / C raises T."""
+    n = gradient.shape[0]
+    for p in numba.prange(n):
+        power_before = 0.0
+        energy_before = 0.0
+        for i in range(3):
+            for j in range(3):
+                power_before += stress[p, i, j] * 0.5 * (gradient[p, i, j] + gradient[p, j, i])
+                energy_before += stress[p, i, j] * stress[p, i, j]
+        plastic = equivalent[p] > yield_stress[p]
+        scale = yield_stress[p] / equivalent[p] if plastic else 1.0
+        power_after = 0.0
+        energy_after = 0.0
+        for i in range(3):
+            for j in range(3):
+                value = scale * trial[p, i, j]
+                stress[p, i, j] = value
+                power_after += value * 0.5 * (gradient[p, i, j] + gradient[p, j, i])
+                energy_after += value * value
+        if plastic:
+            plastic_strain[p] += (equivalent[p] - yield_stress[p]) / (3.0 * shear_modulus)
+            work = (0.5 * (power_before + power_after) * dt
+                    - (energy_after - energy_before) / (4.0 * shear_modulus)) / density[p]
+            plastic_work[p] += work
+            temperature[p] += heating * work
+
+
+@numba.njit(cache=True, parallel=True)
+def _johnson_cook_flow_stress(plastic_strain, strain_rate, temperature, A, B, n_exponent, C, reference_rate, m,
+                              room_temperature, melt_temperature, out):
+    """`flow_stress_johnson_cook` per particle (eq. 3.7 with its clamps)."""
+    for p in numba.prange(out.size):
+        # The powers and the logarithm are taken only where they differ from their value at
+        # the clamps (most particles of a run are elastic, slow or cold).
+        hardening = A + B * plastic_strain[p] ** n_exponent if plastic_strain[p] > 0.0 else A
+        ratio = strain_rate[p] / reference_rate
+        rate_factor = 1.0 + C * np.log(ratio) if ratio > 1.0 else 1.0
+        homologous = (temperature[p] - room_temperature) / (melt_temperature - room_temperature)
+        homologous = min(max(homologous, 0.0), 1.0)
+        softening = 1.0 - homologous**m if homologous > 0.0 else 1.0
+        out[p] = hardening * rate_factor * softening
+
+
+@numba.njit(cache=True, parallel=True)
+def _linear_flow_stress(plastic_strain, yield_stress, hardening_modulus, out):
+    for p in numba.prange(out.size):
+        out[p] = yield_stress + hardening_modulus * plastic_strain[p]
+
+
+@numba.njit(cache=True, parallel=True)
+def _wave_speed(density, modulus, out):
+    """sqrt(M / rho), M = K + 4 mu / 3 the longitudinal modulus."""
+    for p in numba.prange(out.size):
+        out[p] = np.sqrt(modulus / density[p])
+
+
+@numba.njit(cache=True, parallel=True)
+def _add_scaled(target, values, factor):
+    for p in numba.prange(target.size):
+        target[p] += factor * values[p]

@@ -124,6 +124,12 @@ class ParticleState:
     def copy(self) -> "ParticleState":
         return ParticleState(arrays={k: v.copy() for k, v in self.arrays.items()}, dim=self.dim, time=self.time, step=self.step)
 
+    def copy_to(self, other: "ParticleState") -> None:
+        """Overwrite ``other`` (a copy of this state's layout) with this state, in place."""
+        for name, values in self.arrays.items():
+            np.copyto(other.arrays[name], values)
+        other.time, other.step = self.time, self.step
+
     def save(self, path) -> Path:
         """Write every field, the time and the step to a ``.npz`` file."""
         path = Path(path)

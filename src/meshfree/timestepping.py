@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from attrs import field, frozen, validators
 
@@ -35,10 +36,8 @@ class CourantTimeStep:
         return type(self).__name__
 
     def __call__(self, state, divergence=None) -> float:
-        signal = state.sound_speed + np.linalg.norm(state.velocity, axis=1)
-        with np.errstate(divide="ignore"):
-            local = np.where(signal > 0.0, state.smoothing_length / signal, np.inf)
-        dt = min(self.number * float(local.min()), self.maximum)
+        dt = min(self.number * _smallest_crossing_time(state.smoothing_length, state.sound_speed, state.velocity),
+                 self.maximum)
         if self.compression_number is not None and divergence is not None:
             largest = float(np.max(np.abs(divergence)))
             if largest > 0.0:
@@ -49,3 +48,17 @@ class CourantTimeStep:
                 "set CourantTimeStep(maximum=...)"
             )
         return dt
+
+
+@numba.njit(cache=True)
+def _smallest_crossing_time(smoothing_length, sound_speed, velocity):
+    """min_i h_i / (c_i + |U_i|) over the particles with a signal (inf if none has one)."""
+    smallest = np.inf
+    for i in range(smoothing_length.size):
+        speed2 = 0.0
+        for a in range(velocity.shape[1]):
+            speed2 += velocity[i, a] * velocity[i, a]
+        signal = sound_speed[i] + np.sqrt(speed2)
+        if signal > 0.0:
+            smallest = min(smallest, smoothing_length[i] / signal)
+    return smallest

@@ -9,6 +9,7 @@ import numpy as np
 
 from ... import basis as basis_module
 from ...balance import BalanceLaws
+from ...formulations import TotalLagrangian, UpdatedLagrangian
 from ...boundaries import SymmetryAxis
 from ...dissipation import ArtificialHeatConduction, ArtificialViscosity, CompressionViscosity
 from ...eos import IdealGasEOS
@@ -24,6 +25,8 @@ __all__ = ["GAMMA", "BASES", "DEFAULT_VISCOSITY", "build"]
 GAMMA = 5.0 / 3.0
 POST_SHOCK = {"density": 16.0, "pressure": 16.0 / 3.0, "radial_velocity": 0.0, "specific_energy": 0.5}
 BASES = {"msph": basis_module.MSPH, "cspm": basis_module.CSPM, "sph": basis_module.SPH}
+#: The collocation formulations by the name the command line uses.
+LAGRANGIAN = {"total": TotalLagrangian, "updated": UpdatedLagrangian}
 #: The error window of the Spheral Noh test at t = 0.6, which excludes the wall-heated core.
 ERROR_WINDOW = (0.05, 0.35)
 
@@ -65,8 +68,8 @@ def build(
         raise ValueError(f"particles must be at least 10, got {particles!r}")
     if basis not in BASES:
         raise ValueError(f"basis must be one of {sorted(BASES)}, got {basis!r}")
-    if lagrangian not in ("total", "updated"):
-        raise ValueError(f"lagrangian must be 'total' or 'updated', got {lagrangian!r}")
+    if lagrangian not in LAGRANGIAN:
+        raise ValueError(f"lagrangian must be one of {sorted(LAGRANGIAN)}, got {lagrangian!r}")
     kernel = kernel if kernel is not None else RevisedGaussian()
     geometry = CylindricalRadial()
     radius = np.linspace(0.0, 1.0, particles)
@@ -86,7 +89,8 @@ def build(
         geometry=geometry,
         basis=BASES[basis](kernel=kernel),
         material=IdealGas(eos=IdealGasEOS(gamma=GAMMA)),
-        balance=BalanceLaws(artificial_viscosity=artificial_viscosity, heat_conduction=heat_conduction, lagrangian=lagrangian),
+        formulation=LAGRANGIAN[lagrangian](
+            balance=BalanceLaws(artificial_viscosity=artificial_viscosity, heat_conduction=heat_conduction)),
         boundaries=[SymmetryAxis(mirror=mirror)],
         smoother=ConservativeSmoothing(
             coefficient=a_cs, conserve_energy=True,

@@ -4,7 +4,7 @@
 Two formulations (docs/taylor.md):
 
 - ``"variational"`` (default): total-Lagrangian MSPH with the internal force built as the
-  transpose of the stress-power operator (`meshfree.formulation.VariationalSolid`), an
+  transpose of the stress-power operator (`meshfree.formulations.VariationalSolid`), an
   hourglass and a bulk viscosity whose work becomes heat, and a penalty anvil whose spring
   energy is counted; every energy term is accounted for.
 - ``"updated"``: the paper's updated-Lagrangian MSPH, the basis rebuilt every step, traction-
@@ -24,7 +24,7 @@ from ... import plugins
 from ...balance import BalanceLaws
 from ...boundaries import PenaltyAnvil, RigidAnvil, SymmetryAxis, TractionFree
 from ...dissipation import BulkViscosity, HourglassViscosity
-from ...formulation import VariationalSolid
+from ...formulations import UpdatedLagrangian, VariationalSolid
 from ...geometry import Axisymmetric
 from ...materials import JohnsonCook, Material
 from ...setups import rod_lattice
@@ -153,7 +153,7 @@ def build(
         )
     return Simulation(
         **common,
-        balance=BalanceLaws(energy=False),
+        formulation=UpdatedLagrangian(balance=BalanceLaws(energy=False)),
         boundaries=[SymmetryAxis(mirror=True), RigidAnvil(axis=1, position=0.0), TractionFree()],
         smoother=ConservativeSmoothing(coefficient=a_cs),
     )

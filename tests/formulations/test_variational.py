@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 import meshfree as mf
 from meshfree.dissipation import HourglassViscosity
-from meshfree.formulation import VariationalSolid
+from meshfree.formulations import VariationalSolid
 from meshfree.setups import box_lattice, rod_lattice
 
 
@@ -43,9 +43,15 @@ def _scene(geometry="axisymmetric", hourglass=None, bulk=False, seed=0, speed=1.
     )
 
 
+def _acceleration(simulation):
+    out = np.empty_like(simulation.state.velocity)
+    simulation.workspace.acceleration(simulation.state, out)
+    return out
+
+
 def _internal_power(simulation):
     """sum_i V0_i P_i : Fdot_i, from the formulation's own kinematics (the stress power)."""
-    work = simulation._workspace
+    work = simulation.workspace
     state = simulation.state
     full = work.velocity_gradient
     J = work.volume_ratio
@@ -66,15 +72,15 @@ def test_internal_force_is_the_negative_gradient_of_the_stress_power(seed, geome
     rng = np.random.default_rng(seed + 1)
     state.position[...] += 2e-5 * rng.standard_normal(state.position.shape) * (state.position[:, :1] > 0)
     state.velocity[...] = rng.standard_normal(state.velocity.shape)
-    state.velocity[simulation._on_axis, 0] = 0.0
-    simulation.prepare(state)
+    state.velocity[simulation.workspace.on_axis, 0] = 0.0
+    simulation.workspace.prepare(state)
     stress = rng.standard_normal((state.particle_count, 3, 3)) * 1e8
     stress[:, :2, 2] = stress[:, 2, :2] = 0.0
     stress = 0.5 * (stress + np.swapaxes(stress, 1, 2))
     trace = np.trace(stress, axis1=1, axis2=2) / 3.0
     state.deviatoric_stress[...] = stress - trace[:, None, None] * np.eye(3)
     state.pressure[...] = rng.standard_normal(state.particle_count) * 1e8
-    acceleration = simulation.acceleration(state)
+    acceleration = _acceleration(simulation)
     force_power = float((state.mass[:, None] * acceleration * state.velocity).sum())
     stress_power = _internal_power(simulation)
     assert force_power == pytest.approx(-stress_power, rel=1e-9, abs=1e-9 * abs(stress_power))
@@ -89,8 +95,8 @@ def test_internal_forces_conserve_momentum(seed, geometry):
     rng = np.random.default_rng(seed)
     state.deviatoric_stress[:, :2, :2] = rng.standard_normal((state.particle_count, 2, 2)) * 1e8
     state.deviatoric_stress[:, 0, 1] = state.deviatoric_stress[:, 1, 0]
-    simulation.update_material(state, 1e-9)  # the hourglass errors of this velocity field
-    force = state.mass[:, None] * simulation.acceleration(state)
+    simulation.workspace.update_material(state, 1e-9)  # the hourglass errors of this velocity field
+    force = state.mass[:, None] * _acceleration(simulation)
     scale = float(np.abs(force).sum())
     assert abs(force[:, 1].sum()) < 1e-12 * scale
     if geometry == "planar":
@@ -104,16 +110,16 @@ def test_hourglass_viscosity_only_dissipates_and_ignores_linear_motion(seed, geo
     velocity field linear in the coordinates."""
     simulation = _scene(geometry, seed=seed, hourglass=HourglassViscosity(coefficient=1.0))
     state = simulation.state
-    work = simulation._workspace
+    work = simulation.workspace
     state.deviatoric_stress[...] = 0.0
     state.pressure[...] = 0.0
     rng = np.random.default_rng(seed)
-    simulation.prepare(state)
-    simulation.update_material(state, 1e-9)
+    simulation.workspace.prepare(state)
+    simulation.workspace.update_material(state, 1e-9)
     state.deviatoric_stress[...] = 0.0
     state.pressure[...] = 0.0
     work.viscous_pressure[...] = 0.0
-    acceleration = simulation.acceleration(state)
+    acceleration = _acceleration(simulation)
     power = float((state.mass[:, None] * acceleration * state.velocity).sum())
     dissipated = float(work.hourglass_power.sum())
     assert dissipated > 0.0
@@ -123,8 +129,8 @@ def test_hourglass_viscosity_only_dissipates_and_ignores_linear_motion(seed, geo
     if geometry == "axisymmetric":
         gradient[0, 1] = gradient[1, 0] = 0.0
     state.velocity[...] = state.position @ gradient.T
-    simulation.prepare(state)
-    simulation.update_material(state, 1e-9)
+    simulation.workspace.prepare(state)
+    simulation.workspace.update_material(state, 1e-9)
     assert float(work.hourglass_power.sum()) < 1e-20 * dissipated + 1e-24
 
 
@@ -149,20 +155,18 @@ def test_configuration_rejects_unsupported_geometry():
     points = np.linspace(0.0, 1e-3, 10)[:, None]
     initial = {"position": points, "velocity": np.zeros((10, 1)), "mass": 1.0, "density": 7830.0,
                "smoothing_length": 1.5e-4, **material.internal_fields}
-    with pytest.raises(ValueError, match="2-D planar and axisymmetric geometry, not Planar in 1-D"):
+    with pytest.raises(mf.ConfigurationError, match="2-D planar and axisymmetric geometry, not Planar in 1-D"):
         mf.Simulation(initial=initial, geometry=mf.geometry.Planar(dimension=1), basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
                       material=material, formulation=VariationalSolid())
 
 
-def test_configuration_names_components_a_formulation_would_ignore():
+def test_configuration_refuses_a_smoother():
     material = _elastic()
     points, volumes, spacings = rod_lattice(2e-3, 6e-3, 5)
     initial = {"position": points, "velocity": np.zeros_like(points), "mass": 7830.0 * volumes, "density": 7830.0,
                "smoothing_length": 1.5 * spacings[0], **material.internal_fields}
     with pytest.raises(mf.ConfigurationError) as error:
         mf.Simulation(initial=initial, geometry=mf.geometry.Axisymmetric(), basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
-                      material=material, formulation=VariationalSolid(), balance=mf.balance.BalanceLaws(energy=False),
+                      material=material, formulation=VariationalSolid(),
                       smoother=mf.smoothers.ConservativeSmoothing(coefficient=0.3))
-    message = str(error.value)
-    assert "VariationalSolid (formulation) owns the balance laws" in message
-    assert "ConservativeSmoothing (smoother) changes 'density'" in message
+    assert "ConservativeSmoothing (smoother): VariationalSolid is stabilised by its hourglass" in str(error.value)

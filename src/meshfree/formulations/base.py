@@ -1,0 +1,99 @@
+"""The contract of a formulation: how the basis, the balance laws and the boundaries make one
+step, and the per-step state that the step passes along.
+
+A `Formulation` is a frozen value object: its parameters, the fields it reads and writes, and
+the checks of a scene it is composed into. ``workspace(...)`` builds its `Workspace`, which
+owns everything that lives from step to step (the mirrored cloud, the neighbour cache, the
+reference basis, the kinematics of the current step and the buffers reused by the compiled
+loops). The integrator drives the workspace through the system interface below; `Simulation`
+holds none of it.
+
+The system interface, in the order the central-difference step calls it:
+
+1. ``constrain_velocity(state)``: the boundaries' essential velocity conditions;
+2. ``prepare(state)``: kinematics at the new positions (basis, density, smoothing length);
+3. ``first_order_rates(state)``: rates of the fields integrated to first order;
+4. ``update_material(state, dt)``: the constitutive update;
+5. ``acceleration(state, out)``: dU/dt at the end of the step, into ``out``;
+6. ``after_step(state)``: smoothing and the boundaries' end-of-step changes.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+from attrs import frozen
+
+__all__ = ["Formulation", "Workspace"]
+
+
+@frozen(kw_only=True)
+class Formulation(abc.ABC):
+    """How a scene's fields are advanced: subclasses declare ``reads``, ``writes``,
+    ``evolves`` and ``provides`` (fields set at time 0 without an initial value) and build a
+    `Workspace`."""
+
+    provides = frozenset()
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+    @property
+    @abc.abstractmethod
+    def reads(self) -> frozenset[str]: ...
+
+    @property
+    @abc.abstractmethod
+    def writes(self) -> frozenset[str]: ...
+
+    @property
+    @abc.abstractmethod
+    def evolves(self) -> frozenset[str]: ...
+
+    def check(self, *, material, boundaries, smoother, geometry) -> list[str]:
+        """What in the composed scene this formulation cannot work with (default: nothing)."""
+        return []
+
+    @abc.abstractmethod
+    def workspace(self, state, *, geometry, basis, material, boundaries, smoother) -> "Workspace":
+        """The per-run state of this formulation, set up at time 0."""
+
+
+class Workspace(abc.ABC):
+    """The state a formulation keeps between steps and the system interface of the module
+    docstring. ``divergence`` is div U of the current step (for the time-step control),
+    ``on_axis`` the particles on a symmetry axis, ``derivatives`` the current derivative
+    operators where the formulation has them (None otherwise)."""
+
+    divergence: np.ndarray
+    on_axis: np.ndarray
+    derivatives = None
+
+    @abc.abstractmethod
+    def constrain_velocity(self, state) -> None: ...
+
+    @abc.abstractmethod
+    def prepare(self, state) -> None: ...
+
+    def first_order_rates(self, state) -> dict:
+        return {}
+
+    @abc.abstractmethod
+    def update_material(self, state, dt: float) -> None: ...
+
+    @abc.abstractmethod
+    def acceleration(self, state, out: np.ndarray) -> None: ...
+
+    @abc.abstractmethod
+    def after_step(self, state) -> None: ...
+
+    def problem(self, state):
+        """(particle, field, detail) of the first non-physical value that only this
+        formulation can see (e.g. a folded deformation gradient), or None."""
+        return None
+
+    def energy_terms(self, state) -> dict[str, float]:
+        """Energy this formulation dissipated or removed [J], by name (default: none)."""
+        return {}
