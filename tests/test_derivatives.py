@@ -81,3 +81,20 @@ def test_a_folded_neighbourhood_is_reported():
     folded[8:13] = folded[8:13][::-1]  # five particles in reverse order: dR/dR_0 = -1 at the middle
     mapped = MappedDerivatives(derivatives, folded)
     assert 10 in mapped.folded.tolist() and mapped.folded.min() >= 5 and mapped.folded.max() <= 15
+
+
+@settings(max_examples=40, deadline=None)
+@given(dim=st.integers(1, 3), seed=st.integers(0, 10_000))
+def test_determinant_and_inverse_of_deformation_gradients(dim, seed):
+    """The compiled determinant and inverse agree with numpy's; a folded F (det <= 0) gets
+    the identity as its inverse."""
+    from meshfree.derivatives import _determinant_and_inverse
+
+    rng = np.random.default_rng(seed)
+    F = np.eye(dim) + 0.3 * rng.standard_normal((50, dim, dim))
+    determinant, inverse = np.empty(50), np.empty_like(F)
+    _determinant_and_inverse(F, determinant, inverse)
+    np.testing.assert_allclose(determinant, np.linalg.det(F), rtol=1e-12, atol=1e-14)
+    good = determinant > 0.0
+    np.testing.assert_allclose(inverse[good], np.linalg.inv(F[good]), rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(inverse[~good], np.broadcast_to(np.eye(dim), inverse[~good].shape))

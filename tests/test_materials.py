@@ -165,3 +165,47 @@ def test_material_parameters_are_validated():
         mf.materials.JohnsonCook.low_strength_4340_steel(melt_temperature=200.0)
     with pytest.raises(ValueError, match="shear_modulus"):
         mf.materials.JohnsonCook.low_strength_4340_steel(shear_modulus=-1.0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(seed=st.integers(0, 10_000), dt=st.floats(1e-10, 1e-6))
+def test_in_plane_trial_stress_equals_the_general_update(seed, dt):
+    """The planar fast path of the Jaumann trial stress (no out-of-plane shear) gives the
+    general 3 x 3 update to round-off: the same trial stress, equivalent stress and rate."""
+    from meshfree.materials import _jaumann_trial_stress
+
+    rng = np.random.default_rng(seed)
+    n = 64
+    gradient = rng.standard_normal((n, 3, 3)) * 1e4
+    gradient[:, 0, 2] = gradient[:, 2, 0] = gradient[:, 1, 2] = gradient[:, 2, 1] = 0.0
+    stress = rng.standard_normal((n, 3, 3)) * 1e8
+    stress = 0.5 * (stress + np.swapaxes(stress, 1, 2))
+    stress[:, 0, 2] = stress[:, 2, 0] = stress[:, 1, 2] = stress[:, 2, 1] = 0.0
+    stress -= np.trace(stress, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+
+    def update(gradient):
+        out = np.empty((n, 3, 3)), np.empty(n), np.empty(n)
+        _jaumann_trial_stress(gradient, stress, 82.9e9, dt, *out)
+        return out
+
+    planar = update(gradient)
+    general_gradient = gradient.copy()
+    general_gradient[:, 0, 2] = 1e-300  # any out-of-plane entry takes the general path
+    general = update(general_gradient)
+    for fast, slow in zip(planar, general):
+        np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-12 * np.abs(slow).max())
+
+
+@settings(max_examples=50, deadline=None)
+@given(strain=st.floats(0.0, 3.0), rate=st.floats(0.0, 1e6), temperature=st.floats(200.0, 1500.0))
+def test_compiled_flow_stresses_equal_the_formulas(strain, rate, temperature):
+    """The compiled flow stresses the solid step uses are the documented formulas (eq. 3.7
+    with its clamps, and the linear law)."""
+    inputs = [np.array([value]) for value in (strain, rate, temperature)]
+    steel = mf.materials.JohnsonCook.low_strength_4340_steel()
+    copper = mf.materials.VonMisesLinearHardening(eos=steel.eos, shear_modulus=46e9, specific_heat=383.0,
+                                                  yield_stress=400e6, hardening_modulus=100e6)
+    for material in (steel, copper):
+        out = np.empty(1)
+        material.flow_stress_into(*inputs, out)
+        assert out[0] == pytest.approx(float(material.flow_stress(*inputs)[0]), rel=1e-13)

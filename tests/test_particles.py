@@ -41,3 +41,17 @@ def test_registering_a_field_with_another_kind_is_refused():
         register_field("plastic_work_test", "vector")
     with pytest.raises(ValueError, match="field kind must be"):
         register_field("bad_kind_test", "matrix")
+
+
+def test_fields_share_one_block_and_copies_are_independent():
+    state = ParticleState.allocate({"position", "velocity", "density", "deviatoric_stress"}, particle_count=4, dim=2)
+    assert state.storage.size == 4 * (2 + 2 + 1 + 9)
+    state.density[...] = 3.0
+    assert np.count_nonzero(state.storage == 3.0) == 4  # the fields are views of the block
+    copy = state.copy()
+    state.velocity[...] = 1.0
+    assert np.all(copy.velocity == 0.0)
+    state.time, state.step = 0.5, 7
+    state.copy_to(copy)
+    np.testing.assert_array_equal(copy.velocity, 1.0)
+    assert (copy.time, copy.step) == (0.5, 7)

@@ -230,3 +230,22 @@ def test_energy_account_of_the_noh_gas_counts_the_smoothing_heat_once():
     account = simulation.energy_account()
     assert "removed by smoothing" not in account
     assert abs(account["error"]) < 0.01
+
+
+@frozen(kw_only=True)
+class _FailsAtStepThree(mf.materials.IdealGas):
+    """An ideal gas whose sound speed at particle 5 turns infinite in the fourth step."""
+
+    def update(self, state, kinematics, dt):
+        super().update(state, kinematics, dt)
+        if state.step == 3:
+            state.sound_speed[5] = np.inf
+
+
+def test_a_non_finite_value_in_any_field_is_caught_at_its_step(tmp_path):
+    simulation = mf.Simulation(**_gas_scene(material=_FailsAtStepThree(eos=mf.eos.IdealGasEOS(gamma=1.4)),
+                                            failure_directory=tmp_path))
+    with pytest.raises(SimulationUnstable, match=r"unstable at step 4, .*particle 5, sound_speed: \[inf\] is not finite"):
+        simulation.run(1.0, progress=False)
+    saved = mf.particles.ParticleState.load(tmp_path / "last_good_state.npz")
+    assert saved.step == 3 and np.all(np.isfinite(saved.sound_speed))

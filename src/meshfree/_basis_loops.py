@@ -282,3 +282,13 @@ def apply_weights(offsets, indices, weights, fields):
                 for c in range(columns):
                     out[i, r, c] += wr * fields[j, c]
     return out
+
+
+@numba.njit(cache=True)
+def first_non_finite_row(values):
+    """The first row of a (n, k) array with a NaN or infinite entry, else -1."""
+    for i in range(values.shape[0]):
+        for c in range(values.shape[1]):
+            if not np.isfinite(values[i, c]):
+                return i
+    return -1

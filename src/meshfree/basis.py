@@ -153,11 +153,11 @@ class Operators:
         n = self.particle_count
         if fields.ndim not in (1, 2) or fields.shape[0] != n:
             raise ValueError(f"field must have shape ({n},) or ({n}, k), got {fields.shape}")
-        if not np.all(np.isfinite(fields)):
-            bad = int(np.flatnonzero(~np.isfinite(fields.reshape(n, -1)).all(axis=1))[0])
-            raise NonFiniteField(bad, fields[bad].tolist())
         single = fields.ndim == 1
         columns = np.ascontiguousarray(fields.reshape(n, -1))
+        bad = _basis_loops.first_non_finite_row(columns)
+        if bad >= 0:
+            raise NonFiniteField(bad, fields[bad].tolist())
         weights = np.ascontiguousarray(self.weights[rows])
         out = _basis_loops.apply_weights(self.neighbors.offsets, self.neighbors.indices, weights, columns)
         return out, single

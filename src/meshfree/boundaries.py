@@ -229,7 +229,7 @@ class PenaltyAnvil(Boundary):
         return np.maximum(self.position - state.position[:, self.axis], 0.0)
 
     def _mark(self, state):
-        np.less_equal(state.position[:, self.axis], self.position, out=state.in_contact)
+        _mark_below(state.position, self.axis, self.position, state.in_contact)
 
     def add_acceleration(self, state, acceleration):
         _add_penalty_force(state.position, state.contact_stiffness, state.mass, self.axis, self.position, acceleration)
@@ -288,3 +288,9 @@ def _zero_where(values, mask, component):
     for i in range(mask.size):
         if mask[i]:
             values[i, component] = 0.0
+
+
+@numba.njit(cache=True)
+def _mark_below(position, axis, plane, marks):
+    for i in range(marks.size):
+        marks[i] = 1.0 if position[i, axis] <= plane else 0.0

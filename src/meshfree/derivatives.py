@@ -13,6 +13,7 @@ chain rule ``grad_x f = grad_X f . F^-1``.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from attrs import frozen
 
@@ -140,26 +141,78 @@ class MappedDerivatives:
         self.operators = reference.operators
         self.geometry = reference.geometry
         self.deformation_gradient = reference.vector_gradient(positions)
-        #: det F over the computational coordinates.
-        self.determinant = (self.deformation_gradient[:, 0, 0].copy() if positions.shape[1] == 1
-                            else np.linalg.det(self.deformation_gradient))
+        #: det F over the computational coordinates, and F^-1 (the identity where det F <= 0).
+        self.determinant = np.empty(positions.shape[0])
+        self._inverse = np.empty_like(self.deformation_gradient)
+        _determinant_and_inverse(self.deformation_gradient, self.determinant, self._inverse)
         #: Particles whose neighbourhood has folded (det F <= 0): the mapping is lost there.
         self.folded = np.flatnonzero(~(self.determinant > 0.0))
-        safe = self.deformation_gradient.copy()
-        safe[self.folded] = np.eye(positions.shape[1])
-        self._inverse = np.linalg.inv(safe)
 
     def gradient(self, scalars: np.ndarray) -> np.ndarray:
         grad = self.reference.gradient(scalars)  # (n, A) or (n, A, k)
         if grad.ndim == 2:
-            return np.einsum("nA,nAa->na", grad, self._inverse)
-        return np.einsum("nAk,nAa->nak", grad, self._inverse)
+            return _map_last_axis(grad[:, None, :], self._inverse)[:, 0, :]
+        return np.swapaxes(_map_last_axis(np.ascontiguousarray(np.swapaxes(grad, 1, 2)), self._inverse), 1, 2)
 
     def vector_gradient(self, vectors: np.ndarray) -> np.ndarray:
-        return np.einsum("naA,nAb->nab", self.reference.vector_gradient(vectors), self._inverse)
+        return _map_last_axis(self.reference.vector_gradient(vectors), self._inverse)
 
     def tensor_gradient(self, tensors: np.ndarray) -> np.ndarray:
-        return np.einsum("nabC,nCc->nabc", self.reference.tensor_gradient(tensors), self._inverse)
+        reference = self.reference.tensor_gradient(tensors)
+        n, a, b, c = reference.shape
+        return _map_last_axis(reference.reshape(n, a * b, c), self._inverse).reshape(n, a, b, c)
 
     def shepard_average(self, values: np.ndarray, *, vector: bool = False) -> np.ndarray:
         return self.reference.shepard_average(values, vector=vector)
+
+
+@numba.njit(cache=True, parallel=True)
+def _determinant_and_inverse(F, determinant, inverse):
+    """det F and F^-1 of (n, d, d) matrices, d = 1, 2 or 3 (cofactors); the identity is
+    used as the inverse where det F <= 0."""
+    n, d = F.shape[0], F.shape[1]
+    for i in numba.prange(n):
+        if d == 1:
+            det = F[i, 0, 0]
+        elif d == 2:
+            det = F[i, 0, 0] * F[i, 1, 1] - F[i, 0, 1] * F[i, 1, 0]
+        else:
+            det = (F[i, 0, 0] * (F[i, 1, 1] * F[i, 2, 2] - F[i, 1, 2] * F[i, 2, 1])
+                   - F[i, 0, 1] * (F[i, 1, 0] * F[i, 2, 2] - F[i, 1, 2] * F[i, 2, 0])
+                   + F[i, 0, 2] * (F[i, 1, 0] * F[i, 2, 1] - F[i, 1, 1] * F[i, 2, 0]))
+        determinant[i] = det
+        if not det > 0.0:
+            for a in range(d):
+                for b in range(d):
+                    inverse[i, a, b] = 1.0 if a == b else 0.0
+            continue
+        if d == 1:
+            inverse[i, 0, 0] = 1.0 / det
+        elif d == 2:
+            inverse[i, 0, 0] = F[i, 1, 1] / det
+            inverse[i, 0, 1] = -F[i, 0, 1] / det
+            inverse[i, 1, 0] = -F[i, 1, 0] / det
+            inverse[i, 1, 1] = F[i, 0, 0] / det
+        else:
+            for a in range(3):
+                for b in range(3):
+                    # (F^-1)_ab = cofactor_ba / det
+                    r0, r1 = (b + 1) % 3, (b + 2) % 3
+                    c0, c1 = (a + 1) % 3, (a + 2) % 3
+                    inverse[i, a, b] = (F[i, r0, c0] * F[i, r1, c1] - F[i, r0, c1] * F[i, r1, c0]) / det
+
+
+@numba.njit(cache=True, parallel=True)
+def _map_last_axis(values, inverse):
+    """out[n, r, b] = sum_A values[n, r, A] inverse[n, A, b]: reference-coordinate derivatives
+    to current ones by the chain rule."""
+    n, rows, d = values.shape
+    out = np.empty((n, rows, d))
+    for i in numba.prange(n):
+        for r in range(rows):
+            for b in range(d):
+                total = 0.0
+                for A in range(d):
+                    total += values[i, r, A] * inverse[i, A, b]
+                out[i, r, b] = total
+    return out

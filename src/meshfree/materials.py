@@ -315,6 +315,45 @@ def flow_stress_johnson_cook(material, plastic_strain, strain_rate, temperature)
 
 
 # ---------------------------------------------------------------------- compiled loops
+@numba.njit(cache=True)
+def _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate):
+    """`_jaumann_trial_stress` of one particle whose velocity gradient and stress have no
+    out-of-plane shear (planar and axisymmetric motion): the spin is a rotation in the
+    (0, 1) plane, A_01 = -A_10 = a, and Q = I + 2 (A + A A) / (1 + a**2) in that plane."""
+    L00, L01, L10, L11, L22 = gradient[p, 0, 0], gradient[p, 0, 1], gradient[p, 1, 0], gradient[p, 1, 1], gradient[p, 2, 2]
+    volumetric = (L00 + L11 + L22) / 3.0
+    d00, d11, d22 = L00 - volumetric, L11 - volumetric, L22 - volumetric
+    d01 = 0.5 * (L01 + L10)
+    a = 0.25 * dt * (L01 - L10)
+    factor = 2.0 / (1.0 + a * a)
+    q00 = 1.0 - factor * a * a
+    q01 = factor * a
+    # Q = [[q00, q01], [-q01, q00]]; S* = Q S Q^T + 2 mu dt dev(D) in the plane.
+    s00, s01, s10, s11 = stress[p, 0, 0], stress[p, 0, 1], stress[p, 1, 0], stress[p, 1, 1]
+    qs00 = q00 * s00 + q01 * s10
+    qs01 = q00 * s01 + q01 * s11
+    qs10 = -q01 * s00 + q00 * s10
+    qs11 = -q01 * s01 + q00 * s11
+    scale = 2.0 * shear_modulus * dt
+    t00 = qs00 * q00 + qs01 * q01 + scale * d00
+    t01 = -qs00 * q01 + qs01 * q00 + scale * d01
+    t10 = qs10 * q00 + qs11 * q01 + scale * d01
+    t11 = -qs10 * q01 + qs11 * q00 + scale * d11
+    t22 = stress[p, 2, 2] + scale * d22
+    trace = (t00 + t11 + t22) / 3.0
+    t00 -= trace
+    t11 -= trace
+    t22 -= trace
+    for i in range(3):
+        for j in range(3):
+            trial[p, i, j] = 0.0
+    trial[p, 0, 0], trial[p, 0, 1], trial[p, 1, 0], trial[p, 1, 1], trial[p, 2, 2] = t00, t01, t10, t11, t22
+    s2 = t00 * t00 + t01 * t01 + t10 * t10 + t11 * t11 + t22 * t22
+    d2 = d00 * d00 + 2.0 * d01 * d01 + d11 * d11 + d22 * d22
+    equivalent[p] = np.sqrt(1.5 * s2)
+    rate[p] = np.sqrt(2.0 / 3.0 * d2)
+
+
 @numba.njit(cache=True, parallel=True)
 def _jaumann_trial_stress(gradient, stress, shear_modulus, dt, trial, equivalent, rate):
     """Objective trial deviatoric stress ``S* = Q S Q^T + 2 mu dev(D) dt`` with the
@@ -323,6 +362,10 @@ def _jaumann_trial_stress(gradient, stress, shear_modulus, dt, trial, equivalent
     (see `J2Plasticity`)."""
     n = gradient.shape[0]
     for p in numba.prange(n):
+        if (gradient[p, 0, 2] == 0.0 and gradient[p, 2, 0] == 0.0 and gradient[p, 1, 2] == 0.0
+                and gradient[p, 2, 1] == 0.0 and stress[p, 0, 2] == 0.0 and stress[p, 1, 2] == 0.0):
+            _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
+            continue
         d = np.empty((3, 3))
         a = np.empty((3, 3))
         for i in range(3):

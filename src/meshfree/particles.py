@@ -78,12 +78,24 @@ class ParticleState:
     dim: int
     time: float = 0.0
     step: int = 0
+    #: One contiguous block that every field is a view of (when allocated here), so that a
+    #: copy of the state or a check of every value is one pass over one array.
+    storage: np.ndarray | None = None
 
     @classmethod
     def allocate(cls, names: Iterable[str], *, particle_count: int, dim: int) -> "ParticleState":
-        """Zero-filled arrays for exactly ``names``."""
-        arrays = {name: np.zeros(field_shape(name, particle_count, dim)) for name in sorted(set(names))}
-        return cls(arrays=arrays, dim=dim)
+        """Zero-filled arrays for exactly ``names``, views of one block (``storage``)."""
+        shapes = {name: field_shape(name, particle_count, dim) for name in sorted(set(names))}
+        return cls._on_storage(np.zeros(sum(int(np.prod(shape)) for shape in shapes.values())), shapes, dim)
+
+    @classmethod
+    def _on_storage(cls, storage, shapes, dim, **clock) -> "ParticleState":
+        arrays, start = {}, 0
+        for name, shape in shapes.items():
+            size = int(np.prod(shape))
+            arrays[name] = storage[start:start + size].reshape(shape)
+            start += size
+        return cls(arrays=arrays, dim=dim, storage=storage, **clock)
 
     @property
     def particle_count(self) -> int:
@@ -122,12 +134,18 @@ class ParticleState:
                 raise ValueError(f"initial {name} has shape {array.shape}; expected {target.shape} or broadcastable") from None
 
     def copy(self) -> "ParticleState":
+        if self.storage is not None:
+            shapes = {name: values.shape for name, values in self.arrays.items()}
+            return ParticleState._on_storage(self.storage.copy(), shapes, self.dim, time=self.time, step=self.step)
         return ParticleState(arrays={k: v.copy() for k, v in self.arrays.items()}, dim=self.dim, time=self.time, step=self.step)
 
     def copy_to(self, other: "ParticleState") -> None:
-        """Overwrite ``other`` (a copy of this state's layout) with this state, in place."""
-        for name, values in self.arrays.items():
-            np.copyto(other.arrays[name], values)
+        """Overwrite ``other`` (a `copy` of this state) with this state, in place."""
+        if self.storage is not None and other.storage is not None and other.storage.shape == self.storage.shape:
+            np.copyto(other.storage, self.storage)
+        else:
+            for name, values in self.arrays.items():
+                np.copyto(other.arrays[name], values)
         other.time, other.step = self.time, self.step
 
     def save(self, path) -> Path:

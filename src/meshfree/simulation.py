@@ -210,6 +210,7 @@ class Simulation:
         return terms
 
     def _first_problem(self, state, flat=None):
+        """The first non-finite or non-physical value, or None."""
         flat = _flat_views(state) if flat is None else flat
         if not _all_finite(flat):
             found = self._non_finite(state)
@@ -257,9 +258,7 @@ class Simulation:
             raise ValueError(f"end_time must be a finite time after t = {state.time}, got {end_time!r}")
         bar = _progress_bar(progress, state.time, end_time)
         last_good = state.copy()
-        # Flat views of every field, made once: the health check and the copy of the last
-        # good state run over them in compiled loops.
-        fields, last_good_fields = _flat_views(state), _flat_views(last_good)
+        fields = _flat_views(state)  # made once: the health check runs over them
         taken = 0
         try:
             while state.time < end_time * (1.0 - 1e-12) and (max_steps is None or taken < max_steps):
@@ -285,8 +284,7 @@ class Simulation:
                 if problem is not None:
                     saved = last_good.save(self.failure_directory / "last_good_state.npz")
                     raise SimulationUnstable(state.step, state.time, *problem, saved)
-                _copy_all(fields, last_good_fields)
-                last_good.time, last_good.step = state.time, state.step
+                state.copy_to(last_good)
                 taken += 1
                 for callback in callbacks:
                     callback(self)
@@ -301,15 +299,9 @@ class Simulation:
 
 
 def _flat_views(state):
+    if state.storage is not None:
+        return (state.storage,)
     return tuple(values.reshape(-1) for values in state.arrays.values())
-
-
-@numba.njit(cache=True, parallel=True)
-def _copy_all(sources, targets):
-    for k in range(len(sources)):
-        source, target = sources[k], targets[k]
-        for i in numba.prange(source.size):
-            target[i] = source[i]
 
 
 @numba.njit(cache=True, fastmath={"reassoc"})

@@ -50,11 +50,11 @@ class CourantTimeStep:
         return dt
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def _smallest_crossing_time(smoothing_length, sound_speed, velocity):
     """min_i h_i / (c_i + |U_i|) over the particles with a signal (inf if none has one)."""
     smallest = np.inf
-    for i in range(smoothing_length.size):
+    for i in numba.prange(smoothing_length.size):
         speed2 = 0.0
         for a in range(velocity.shape[1]):
             speed2 += velocity[i, a] * velocity[i, a]

@@ -20,6 +20,7 @@ import numpy as np
 from attrs import field, frozen, validators
 
 from ..balance import BalanceLaws
+from ..integrators import _kinetic_energy
 from ..derivatives import Derivatives, MappedDerivatives, mirrored_cloud
 from ..neighbors import NeighborCache
 from .base import Formulation, Workspace
@@ -87,7 +88,7 @@ class TotalLagrangian(_Collocation):
 
 
 def _kinetic(state) -> float:
-    return float(0.5 * np.dot(state.mass, np.einsum("ij,ij->i", state.velocity, state.velocity)))
+    return _kinetic_energy(state.mass, state.velocity, state.velocity, 0.0)
 
 
 class CollocationWorkspace(Workspace):

@@ -1,0 +1,39 @@
+"""The benchmark suite stays runnable: its cases run on small inputs, and the scaling fit
+recovers a known exponent and memory slope."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+
+
+def _module(name):
+    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", BENCHMARKS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_step_cases_measure_the_small_scenes():
+    cases = _module("cases")
+    taylor = cases.taylor_step("6")
+    noh = cases.noh_step("100")
+    for result in (taylor, noh):
+        assert result["step_seconds"] > 0.0
+        assert result["particle_steps_per_second"] == pytest.approx(result["particles"] / result["step_seconds"])
+    assert taylor["particles"] % 6 == 0  # six radial columns of the refined rod lattice
+    assert taylor["peak_rss_bytes"] > 0
+
+
+def test_scaling_fit_recovers_the_exponent_and_the_memory_per_particle():
+    run = _module("run")
+    particles = np.array([1e3, 1e4, 1e5, 1e6])
+    rows = [{"particles": n, "step_seconds": 2e-7 * n**1.05, "peak_rss_bytes": 2e8 + 1500.0 * n} for n in particles]
+    fit = run._scaling_fit(rows)
+    assert fit["slope"] == pytest.approx(1.05, rel=1e-9)
+    assert fit["bytes_per_particle"] == pytest.approx(1500.0, rel=1e-9)
