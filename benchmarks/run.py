@@ -112,7 +112,7 @@ def _scaling_fit(rows):
 
 
 def _markdown(results) -> str:
-    lines = [f"# Benchmarks\n", f"This checkout `{results['current']}` against `{results['baseline']}`, "
+    lines = ["# Benchmarks\n", f"This checkout `{results['current']}` against `{results['baseline']}`, "
              f"{results['machine']['processor']}, {results['machine']['threads']} threads, "
              f"measured {results['date']}. Ratios are how many times better this checkout is.\n"]
     lines.append("| case | figure | now | before | ratio |\n| --- | --- | --- | --- | --- |")
