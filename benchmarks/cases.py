@@ -56,8 +56,8 @@ def basis(dimension: str) -> dict:
             operators = build()
             results[f"{builder_name}/{kernel_name}/{dim}d"] = {
                 "particles": points.shape[0],
-                "build_seconds": _best(build),
-                "apply_seconds": _best(lambda: operators.gradient(fields), number=5),
+                "build_seconds": _best(build, repeats=7, number=3),
+                "apply_seconds": _best(lambda: operators.gradient(fields), repeats=7, number=10),
             }
     return results
 

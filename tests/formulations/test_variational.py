@@ -170,3 +170,26 @@ def test_configuration_refuses_a_smoother():
                       material=material, formulation=VariationalSolid(),
                       smoother=mf.smoothers.ConservativeSmoothing(coefficient=0.3))
     assert "ConservativeSmoothing (smoother): VariationalSolid is stabilised by its hourglass" in str(error.value)
+
+
+def test_a_run_gives_the_same_numbers_on_one_thread_and_on_two():
+    """No loop of the step adds into shared memory or reduces floats in a thread-dependent
+    order, so the state after 200 steps is bitwise the same with one thread and with two."""
+    import numba
+
+    from meshfree.problems import taylor
+
+    threads = min(2, numba.config.NUMBA_NUM_THREADS)
+    if threads < 2:
+        pytest.skip("needs two numba threads")
+    states = []
+    previous = numba.get_num_threads()
+    try:
+        for count in (1, threads):
+            numba.set_num_threads(count)
+            simulation = taylor.build(radial_particles=6)
+            simulation.run(1.0, max_steps=200, progress=False)
+            states.append(simulation.state.storage.copy())
+    finally:
+        numba.set_num_threads(previous)
+    np.testing.assert_array_equal(states[0], states[1])

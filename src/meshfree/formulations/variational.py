@@ -138,8 +138,7 @@ class SolidWorkspace(Workspace):
     mirror_start: np.ndarray  # (n,): where the mirror-image pairs of each row begin
     neighbour: np.ndarray  # (pairs,) uint32: the real particle k of each pair (a mirror's source)
     gradient_weights: np.ndarray  # (pairs, d): G_ik of the reference basis
-    hourglass_weights: np.ndarray  # (pairs,): w_ik / |X_ik|^2, normalised per particle
-    hourglass_pairs: np.ndarray  # (pairs, 3): w_ik, w_ik X_ik
+    hourglass_pairs: np.ndarray  # (pairs, 3): w_ik, w_ik X_ik; w_ik = kernel weight / |X_ik|^2, normalised
     hourglass_reference_moment: np.ndarray  # (n, d, d): sum_k w_ik X_ik (x) X_ik
     hourglass_reference_sum: np.ndarray  # (n, d): sum_k w_ik X_ik
     # The same pairs ordered by neighbour (the transpose), for the force gather.
@@ -220,7 +219,7 @@ class SolidWorkspace(Workspace):
             reference_position=state.position.copy(), reference_volume=state.mass / state.density,
             reference_density=state.density.copy(), reference_smoothing_length=state.smoothing_length.copy(),
             offsets=offsets, mirror_start=mirror_start.astype(np.int64), neighbour=real.astype(np.uint32),
-            gradient_weights=gradient_weights, hourglass_weights=hourglass_weights,
+            gradient_weights=gradient_weights,
             hourglass_pairs=np.ascontiguousarray(np.column_stack([hourglass_weights, weighted_separation])),
             hourglass_reference_moment=reference_moment, hourglass_reference_sum=reference_sum,
             transpose_offsets=transpose_offsets, transpose_mirror_start=transpose_mirror_start.astype(np.int64),
