@@ -48,6 +48,12 @@ def basis(dimension: str) -> dict:
     dim = int(dimension)
     points, volumes, spacing = mf.verification.jittered_lattice(LATTICE[dim], dim)
     fields = np.column_stack([np.sin(points @ np.arange(1.0, dim + 1.0) * k) for k in range(1, 7)])
+    # A throwaway second of work first: the first combination timed in a fresh process came
+    # out up to 1.7 times slower than when timed later, on either checkout.
+    warm = mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian())
+    deadline = time.perf_counter() + 1.0
+    while time.perf_counter() < deadline:
+        warm.operators(points, volumes, 1.5 * spacing, derivatives=("gradient",)).gradient(fields)
     results = {}
     for builder_name in BUILDERS:
         for kernel_name in KERNELS:

@@ -65,7 +65,7 @@ class PlasticWorkSettled:
     def __call__(self, simulation) -> bool:
         state = simulation.state
         self.times.append(state.time)
-        self.work.append(float((state.mass * state.plastic_work).sum()))
+        self.work.append(float(np.dot(state.mass, state.plastic_work)))
         if state.time < 2.0 * self.window or self.work[-1] <= 0.0:
             return False
         earlier = int(np.searchsorted(self.times, state.time - self.window))

@@ -217,18 +217,19 @@ class AnvilImpulse:
 
     def __init__(self, simulation):
         state = simulation.state
-        self.initial = float((state.mass * state.velocity[:, 1]).sum())
+        self.initial = float(np.dot(state.mass, state.velocity[:, 1]))
         self.impulse = 0.0
+        self._acceleration = np.zeros_like(state.velocity)  # reused every step
         self.force = self._boundary_force(simulation)
         self.dt = None
 
-    @staticmethod
-    def _boundary_force(simulation):
+    def _boundary_force(self, simulation):
         state = simulation.state
-        acceleration = np.zeros_like(state.velocity)
+        acceleration = self._acceleration
+        acceleration[...] = 0.0
         for boundary in simulation.boundaries:
             boundary.add_acceleration(state, acceleration)
-        return float((state.mass * acceleration[:, 1]).sum())
+        return float(np.dot(state.mass, acceleration[:, 1]))
 
     def __call__(self, simulation):
         dt = simulation.integrator.last_dt
