@@ -209,3 +209,38 @@ def test_compiled_flow_stresses_equal_the_formulas(strain, rate, temperature):
         out = np.empty(1)
         material.flow_stress_into(*inputs, out)
         assert out[0] == pytest.approx(float(material.flow_stress(*inputs)[0]), rel=1e-13)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), dt=st.floats(1e-10, 1e-7))
+def test_johnson_cook_single_pass_update_equals_the_general_one(seed, dt):
+    """`JohnsonCook.update` runs in one compiled pass (skipping the flow stress where the
+    trial stress is below its lower bound); it leaves every field as the general
+    `J2Plasticity.update` does, bit for bit, elastic and plastic particles, planar and not."""
+    from meshfree.materials import J2Plasticity, Kinematics
+
+    steel = mf.materials.JohnsonCook.low_strength_4340_steel()
+    rng = np.random.default_rng(seed)
+    n = 200
+    gradient = rng.standard_normal((n, 3, 3)) * 10.0 ** rng.uniform(2, 6, (n, 1, 1))
+    gradient[: n // 2, 0, 2] = gradient[: n // 2, 2, 0] = gradient[: n // 2, 1, 2] = gradient[: n // 2, 2, 1] = 0.0
+    states = []
+    for _ in range(2):
+        state = ParticleState.allocate(set(steel.reads) | set(steel.writes), particle_count=n, dim=2)
+        local = np.random.default_rng(seed + 1)
+        state.density[...] = 7830.0 * (1.0 + 0.01 * local.standard_normal(n))
+        state.plastic_strain[...] = np.where(local.random(n) < 0.5, 0.0, local.uniform(0.0, 1.0, n))
+        state.temperature[...] = local.uniform(293.0, 1400.0, n)
+        stress = local.standard_normal((n, 3, 3)) * 10.0 ** local.uniform(7, 9.5, (n, 1, 1))
+        stress = 0.5 * (stress + np.swapaxes(stress, 1, 2))
+        stress[: n // 2, 0, 2] = stress[: n // 2, 2, 0] = stress[: n // 2, 1, 2] = stress[: n // 2, 2, 1] = 0.0
+        state.deviatoric_stress[...] = stress - np.trace(stress, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+        states.append(state)
+    kinematics = Kinematics(velocity_gradient=gradient[:, :2, :2], full_velocity_gradient=gradient,
+                            divergence=np.trace(gradient, axis1=1, axis2=2), on_axis=np.zeros(n, dtype=bool))
+    before = states[1].plastic_strain.copy()
+    steel.update(states[0], kinematics, dt)
+    J2Plasticity.update(steel, states[1], kinematics, dt)
+    yielded = states[1].plastic_strain > before
+    assert yielded.any() and not yielded.all()  # both kinds of particle were tried
+    np.testing.assert_array_equal(states[0].storage, states[1].storage)

@@ -279,6 +279,29 @@ class JohnsonCook(J2Plasticity):
         """sigma_Y (eq. 3.7), with the clamps of the class docstring."""
         return flow_stress_johnson_cook(self, plastic_strain, strain_rate, temperature)
 
+    def update(self, state, kinematics, dt):
+        """`J2Plasticity.update` in one compiled pass where nothing of it is overridden (a
+        subclass with its own flow stress or EOS takes the general path)."""
+        fused = (kinematics is not None and dt != 0.0 and type(self.eos) is LinearBulk
+                 and type(self).flow_stress is JohnsonCook.flow_stress
+                 and type(self).flow_stress_into is JohnsonCook.flow_stress_into
+                 and type(self).return_map is J2Plasticity.return_map)
+        if not fused:
+            super().update(state, kinematics, dt)
+            return
+        gradient = np.ascontiguousarray(kinematics.full_velocity_gradient, dtype=np.float64)
+        n = gradient.shape[0]
+        _johnson_cook_update(
+            gradient, state.density, self.eos.bulk_modulus, self.eos.reference_density,
+            self.eos.bulk_modulus + 4.0 / 3.0 * self.shear_modulus, self.shear_modulus, float(dt),
+            self.yield_stress, self.hardening_modulus, self.hardening_exponent, self.strain_rate_coefficient,
+            self.reference_strain_rate, self.thermal_exponent, self.room_temperature, self.melt_temperature,
+            self.taylor_quinney / self.specific_heat, scratch_array(kinematics, "trial_stress", (n, 3, 3)),
+            scratch_array(kinematics, "trial_equivalent_stress", (n,)), scratch_array(kinematics, "effective_strain_rate", (n,)),
+            state.pressure, state.sound_speed, state.deviatoric_stress, state.plastic_strain, state.plastic_work,
+            state.temperature,
+        )
+
     def flow_stress_into(self, plastic_strain, strain_rate, temperature, out) -> None:
         _johnson_cook_flow_stress(
             plastic_strain, strain_rate, temperature, self.yield_stress, self.hardening_modulus,
@@ -354,65 +377,103 @@ def _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equiva
     rate[p] = np.sqrt(2.0 / 3.0 * d2)
 
 
+@numba.njit(cache=True)
+def _general_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate):
+    """`_jaumann_trial_stress` of one particle, any velocity gradient."""
+    d = np.empty((3, 3))
+    a = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            d[i, j] = 0.5 * (gradient[p, i, j] + gradient[p, j, i])
+            a[i, j] = 0.25 * dt * (gradient[p, i, j] - gradient[p, j, i])
+    volumetric = (d[0, 0] + d[1, 1] + d[2, 2]) / 3.0
+    for i in range(3):
+        d[i, i] -= volumetric
+    norm_a = 0.0
+    for i in range(3):
+        for j in range(3):
+            norm_a += a[i, j] * a[i, j]
+    factor = 2.0 / (1.0 + 0.5 * norm_a)
+    q = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            aa = 0.0
+            for k in range(3):
+                aa += a[i, k] * a[k, j]
+            q[i, j] = (1.0 if i == j else 0.0) + factor * (a[i, j] + aa)
+    qs = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += q[i, k] * stress[p, k, j]
+            qs[i, j] = s
+    trace = 0.0
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += qs[i, k] * q[j, k]
+            trial[p, i, j] = s + 2.0 * shear_modulus * dt * d[i, j]
+        trace += trial[p, i, i]
+    # Remove the round-off trace, so that S stays deviatoric over millions of steps.
+    for i in range(3):
+        trial[p, i, i] -= trace / 3.0
+    s2 = 0.0
+    d2 = 0.0
+    for i in range(3):
+        for j in range(3):
+            s2 += trial[p, i, j] * trial[p, i, j]
+            d2 += d[i, j] * d[i, j]
+    equivalent[p] = np.sqrt(1.5 * s2)
+    rate[p] = np.sqrt(2.0 / 3.0 * d2)
+
+
+@numba.njit(cache=True)
+def _trial_stress_of(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate):
+    if (gradient[p, 0, 2] == 0.0 and gradient[p, 2, 0] == 0.0 and gradient[p, 1, 2] == 0.0
+            and gradient[p, 2, 1] == 0.0 and stress[p, 0, 2] == 0.0 and stress[p, 1, 2] == 0.0):
+        _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
+    else:
+        _general_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
+
+
 @numba.njit(cache=True, parallel=True)
 def _jaumann_trial_stress(gradient, stress, shear_modulus, dt, trial, equivalent, rate):
     """Objective trial deviatoric stress ``S* = Q S Q^T + 2 mu dev(D) dt`` with the
     Hughes-Winget rotation ``Q = I + 2 (A + A A) / (1 + A:A / 2)``, ``A = dt W / 2``; its von
     Mises equivalent sqrt(3/2 S*:S*) and the effective strain rate sqrt(2/3 dev(D):dev(D))
     (see `J2Plasticity`)."""
-    n = gradient.shape[0]
-    for p in numba.prange(n):
-        if (gradient[p, 0, 2] == 0.0 and gradient[p, 2, 0] == 0.0 and gradient[p, 1, 2] == 0.0
-                and gradient[p, 2, 1] == 0.0 and stress[p, 0, 2] == 0.0 and stress[p, 1, 2] == 0.0):
-            _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
-            continue
-        d = np.empty((3, 3))
-        a = np.empty((3, 3))
-        for i in range(3):
-            for j in range(3):
-                d[i, j] = 0.5 * (gradient[p, i, j] + gradient[p, j, i])
-                a[i, j] = 0.25 * dt * (gradient[p, i, j] - gradient[p, j, i])
-        volumetric = (d[0, 0] + d[1, 1] + d[2, 2]) / 3.0
-        for i in range(3):
-            d[i, i] -= volumetric
-        norm_a = 0.0
-        for i in range(3):
-            for j in range(3):
-                norm_a += a[i, j] * a[i, j]
-        factor = 2.0 / (1.0 + 0.5 * norm_a)
-        q = np.empty((3, 3))
-        for i in range(3):
-            for j in range(3):
-                aa = 0.0
-                for k in range(3):
-                    aa += a[i, k] * a[k, j]
-                q[i, j] = (1.0 if i == j else 0.0) + factor * (a[i, j] + aa)
-        qs = np.empty((3, 3))
-        for i in range(3):
-            for j in range(3):
-                s = 0.0
-                for k in range(3):
-                    s += q[i, k] * stress[p, k, j]
-                qs[i, j] = s
-        trace = 0.0
-        for i in range(3):
-            for j in range(3):
-                s = 0.0
-                for k in range(3):
-                    s += qs[i, k] * q[j, k]
-                trial[p, i, j] = s + 2.0 * shear_modulus * dt * d[i, j]
-            trace += trial[p, i, i]
-        # Remove the round-off trace, so that S stays deviatoric over millions of steps.
-        for i in range(3):
-            trial[p, i, i] -= trace / 3.0
-        s2 = 0.0
-        d2 = 0.0
-        for i in range(3):
-            for j in range(3):
-                s2 += trial[p, i, j] * trial[p, i, j]
-                d2 += d[i, j] * d[i, j]
-        equivalent[p] = np.sqrt(1.5 * s2)
-        rate[p] = np.sqrt(2.0 / 3.0 * d2)
+    for p in numba.prange(gradient.shape[0]):
+        _trial_stress_of(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
+
+
+@numba.njit(cache=True)
+def _return_of(p, gradient, trial, equivalent, yield_stress, density, shear_modulus, dt, heating, stress,
+               plastic_strain, plastic_work, temperature):
+    """`_radial_return` of one particle with its flow stress ``yield_stress``."""
+    power_before = 0.0
+    energy_before = 0.0
+    for i in range(3):
+        for j in range(3):
+            power_before += stress[p, i, j] * 0.5 * (gradient[p, i, j] + gradient[p, j, i])
+            energy_before += stress[p, i, j] * stress[p, i, j]
+    plastic = equivalent[p] > yield_stress
+    scale = yield_stress / equivalent[p] if plastic else 1.0
+    power_after = 0.0
+    energy_after = 0.0
+    for i in range(3):
+        for j in range(3):
+            value = scale * trial[p, i, j]
+            stress[p, i, j] = value
+            power_after += value * 0.5 * (gradient[p, i, j] + gradient[p, j, i])
+            energy_after += value * value
+    if plastic:
+        plastic_strain[p] += (equivalent[p] - yield_stress) / (3.0 * shear_modulus)
+        work = (0.5 * (power_before + power_after) * dt
+                - (energy_after - energy_before) / (4.0 * shear_modulus)) / density[p]
+        plastic_work[p] += work
+        temperature[p] += heating * work
 
 
 @numba.njit(cache=True, parallel=True)
@@ -421,46 +482,58 @@ def _radial_return(gradient, trial, equivalent, yield_stress, density, shear_mod
     """Steps 2-4 of `J2Plasticity`: S = min(sigma_Y / S_eq, 1) S*, the plastic strain
     increment, and in a plastic step the plastic work (trapezoidal stress power less the
     change of S:S / (4 mu)) per unit mass, of which ``heating`` = beta / C raises T."""
-    n = gradient.shape[0]
-    for p in numba.prange(n):
-        power_before = 0.0
-        energy_before = 0.0
-        for i in range(3):
-            for j in range(3):
-                power_before += stress[p, i, j] * 0.5 * (gradient[p, i, j] + gradient[p, j, i])
-                energy_before += stress[p, i, j] * stress[p, i, j]
-        plastic = equivalent[p] > yield_stress[p]
-        scale = yield_stress[p] / equivalent[p] if plastic else 1.0
-        power_after = 0.0
-        energy_after = 0.0
-        for i in range(3):
-            for j in range(3):
-                value = scale * trial[p, i, j]
-                stress[p, i, j] = value
-                power_after += value * 0.5 * (gradient[p, i, j] + gradient[p, j, i])
-                energy_after += value * value
-        if plastic:
-            plastic_strain[p] += (equivalent[p] - yield_stress[p]) / (3.0 * shear_modulus)
-            work = (0.5 * (power_before + power_after) * dt
-                    - (energy_after - energy_before) / (4.0 * shear_modulus)) / density[p]
-            plastic_work[p] += work
-            temperature[p] += heating * work
+    for p in numba.prange(gradient.shape[0]):
+        _return_of(p, gradient, trial, equivalent, yield_stress[p], density, shear_modulus, dt, heating, stress,
+                   plastic_strain, plastic_work, temperature)
+
+
+@numba.njit(cache=True)
+def _johnson_cook_of(plastic_strain, strain_rate, temperature, A, B, n_exponent, C, reference_rate, m,
+                     room_temperature, melt_temperature):
+    """`flow_stress_johnson_cook` of one particle (eq. 3.7 with its clamps). The powers and
+    the logarithm are taken only where they differ from their value at the clamps (most
+    particles of a run are elastic, slow or cold)."""
+    hardening = A + B * plastic_strain**n_exponent if plastic_strain > 0.0 else A
+    ratio = strain_rate / reference_rate
+    rate_factor = 1.0 + C * np.log(ratio) if ratio > 1.0 else 1.0
+    homologous = (temperature - room_temperature) / (melt_temperature - room_temperature)
+    homologous = min(max(homologous, 0.0), 1.0)
+    softening = 1.0 - homologous**m if homologous > 0.0 else 1.0
+    return hardening * rate_factor * softening
 
 
 @numba.njit(cache=True, parallel=True)
 def _johnson_cook_flow_stress(plastic_strain, strain_rate, temperature, A, B, n_exponent, C, reference_rate, m,
                               room_temperature, melt_temperature, out):
-    """`flow_stress_johnson_cook` per particle (eq. 3.7 with its clamps)."""
+    """`flow_stress_johnson_cook` per particle."""
     for p in numba.prange(out.size):
-        # The powers and the logarithm are taken only where they differ from their value at
-        # the clamps (most particles of a run are elastic, slow or cold).
-        hardening = A + B * plastic_strain[p] ** n_exponent if plastic_strain[p] > 0.0 else A
-        ratio = strain_rate[p] / reference_rate
-        rate_factor = 1.0 + C * np.log(ratio) if ratio > 1.0 else 1.0
-        homologous = (temperature[p] - room_temperature) / (melt_temperature - room_temperature)
-        homologous = min(max(homologous, 0.0), 1.0)
-        softening = 1.0 - homologous**m if homologous > 0.0 else 1.0
-        out[p] = hardening * rate_factor * softening
+        out[p] = _johnson_cook_of(plastic_strain[p], strain_rate[p], temperature[p], A, B, n_exponent, C,
+                                  reference_rate, m, room_temperature, melt_temperature)
+
+
+@numba.njit(cache=True, parallel=True)
+def _johnson_cook_update(gradient, density, bulk_modulus, reference_density, longitudinal_modulus, shear_modulus, dt,
+                         A, B, n_exponent, C, reference_rate, m, room_temperature, melt_temperature, heating,
+                         trial, equivalent, rate, pressure, sound_speed, stress, plastic_strain, plastic_work,
+                         temperature):
+    """The whole `J2Plasticity.update` of a `JohnsonCook` solid on a `LinearBulk` EOS, one
+    pass per particle: P (eq. 3.17), the wave speed, the trial stress, sigma_Y at the start of
+    the step (eq. 3.7) and the radial return with its plastic work and heating."""
+    for p in numba.prange(density.size):
+        pressure[p] = bulk_modulus * (density[p] / reference_density - 1.0)
+        sound_speed[p] = np.sqrt(longitudinal_modulus / density[p])
+        _trial_stress_of(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
+        # sigma_Y >= A (1 - T*) when m >= 1 (each factor of eq. 3.7 is at least its clamp and
+        # T*^m <= T*): a trial stress below that is elastic whatever sigma_Y is, and the
+        # powers and the logarithm are skipped (the return does not use sigma_Y then).
+        homologous = min(max((temperature[p] - room_temperature) / (melt_temperature - room_temperature), 0.0), 1.0)
+        if m >= 1.0 and equivalent[p] <= A * (1.0 - homologous):
+            yield_stress = A * (1.0 - homologous)
+        else:
+            yield_stress = _johnson_cook_of(plastic_strain[p], rate[p], temperature[p], A, B, n_exponent, C,
+                                            reference_rate, m, room_temperature, melt_temperature)
+        _return_of(p, gradient, trial, equivalent, yield_stress, density, shear_modulus, dt, heating, stress,
+                   plastic_strain, plastic_work, temperature)
 
 
 @numba.njit(cache=True, parallel=True)
