@@ -120,6 +120,7 @@ def test_updated_formulation_reports_where_its_energy_goes(tmp_path):
     remove kinetic energy, which the account names."""
     _, summary, _, _ = taylor.run(radial_particles=5, end_time=4e-6, formulation="updated", progress=False,
                                   drift_time=0.0)
+    assert summary["formulation"] == "updated"
     energy = summary["energy"]
     assert energy["removed by smoothing"] > 0.0 and energy["removed by contact resets"] >= 0.0
     assert abs(energy["error"]) < 0.05
@@ -131,6 +132,7 @@ def test_copper_rod_from_a_material_file(tmp_path):
                  "--output", str(tmp_path), "--quiet"]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["material"] == "VonMisesLinearHardening"
+    assert summary["formulation"] == "variational"
     assert abs(summary["energy_error"]) < 5e-3
     assert summary["impact_face_diameter_mm"] > 6.4
 

@@ -13,6 +13,7 @@ import time as clock
 import numpy as np
 
 from ...callbacks import AllOf, History, KineticEnergyBelow, PlasticWorkSettled, Snapshots
+from ...formulations import VariationalSolid
 from .scene import build, house_lewis
 
 __all__ = ["RodIdentity", "AnvilImpulse", "undeformed_length", "measures", "run", "centre_lift", "tail_velocity_drop",
@@ -180,7 +181,7 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
         "material": simulation.material.name,
         "basis": simulation.basis.name,
         "kernel": simulation.basis.kernel.name,
-        "formulation": "variational" if simulation.formulation is not None else "updated",
+        "formulation": "variational" if isinstance(simulation.formulation, VariationalSolid) else "updated",
         "particles": state.particle_count,
         "steps": steps,
         "end_time_us": stop_time * 1e6,
