@@ -84,17 +84,6 @@ def _key(name, arguments):
     return name if not arguments else f"{name}:{','.join(arguments)}"
 
 
-def _flatten(name, result):
-    """(row label, figure dict) pairs of one case's result."""
-    if name in ("basis", "neighbors"):
-        return list(result.items())
-    return [("", result)]
-
-
-MAIN_FIGURE = {"build_seconds": "s", "apply_seconds": "s", "seconds": "s", "step_seconds": "s",
-               "wall_seconds": "s", "particle_steps_per_second": "1/s", "peak_rss_bytes": "B"}
-
-
 def _ratio(new, old, figure):
     if not (isinstance(new, (int, float)) and isinstance(old, (int, float))) or not old:
         return None

@@ -20,7 +20,7 @@ import numba
 import numpy as np
 from attrs import define, field
 
-__all__ = ["Integrator", "CentralDifference"]
+__all__ = ["Integrator", "CentralDifference", "kinetic_energy"]
 
 
 @define(kw_only=True)
@@ -52,7 +52,7 @@ class Integrator(abc.ABC):
 
     def kinetic_energy(self, state) -> float:
         """Kinetic energy [J] of the synchronised velocity."""
-        return _kinetic_energy(state.mass, state.velocity, state.acceleration, 0.0)
+        return kinetic_energy(state)
 
     @abc.abstractmethod
     def _advance(self, state, system, dt: float) -> None: ...
@@ -94,8 +94,13 @@ class CentralDifference(Integrator):
         return state.velocity + 0.5 * self.last_dt * state.acceleration
 
     def kinetic_energy(self, state) -> float:
-        half_step = 0.0 if self.last_dt is None else 0.5 * self.last_dt
-        return _kinetic_energy(state.mass, state.velocity, state.acceleration, half_step)
+        return kinetic_energy(state, 0.0 if self.last_dt is None else 0.5 * self.last_dt)
+
+
+def kinetic_energy(state, half_step: float = 0.0) -> float:
+    """sum 1/2 m |U + half_step a|^2 [J] (half_step = 0: of the stored velocities)."""
+    acceleration = state.acceleration if half_step else state.velocity
+    return _kinetic_energy(state.mass, state.velocity, acceleration, half_step)
 
 
 @numba.njit(cache=True, parallel=True)

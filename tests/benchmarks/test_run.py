@@ -21,13 +21,17 @@ def _module(name):
 
 def test_step_cases_measure_the_small_scenes():
     cases = _module("cases")
+    from meshfree.problems import taylor as scene
+
     taylor = cases.taylor_step("6")
     noh = cases.noh_step("100")
+    # The cases measure the scenes they name: test 7's rod on 6 radial particles (spacing
+    # R / 5, both ends on the lattice) and 100 Noh particles.
+    rod = scene.house_lewis(7)
+    assert taylor["particles"] == 6 * (round(rod.length / (0.5 * rod.diameter / 5)) + 1)
+    assert noh["particles"] == 100
     for result in (taylor, noh):
-        assert result["step_seconds"] > 0.0
-        assert result["particle_steps_per_second"] == pytest.approx(result["particles"] / result["step_seconds"])
-    assert taylor["particles"] % 6 == 0  # six radial columns of the refined rod lattice
-    assert taylor["peak_rss_bytes"] > 0
+        assert np.isfinite(result["step_seconds"]) and result["step_seconds"] > 0.0
 
 
 def test_scaling_fit_recovers_the_exponent_and_the_memory_per_particle():

@@ -20,7 +20,7 @@ import numpy as np
 from attrs import field, frozen, validators
 
 from ..balance import BalanceLaws
-from ..integrators import _kinetic_energy
+from ..integrators import kinetic_energy
 from ..derivatives import Derivatives, MappedDerivatives, mirrored_cloud
 from ..neighbors import NeighborCache
 from .base import Formulation, Workspace
@@ -85,10 +85,6 @@ class TotalLagrangian(_Collocation):
                 f"positions: smooth fields=('velocity',) only"
             )
         return problems
-
-
-def _kinetic(state) -> float:
-    return _kinetic_energy(state.mass, state.velocity, state.velocity, 0.0)
 
 
 class CollocationWorkspace(Workspace):
@@ -158,10 +154,10 @@ class CollocationWorkspace(Workspace):
 
     # ------------------------------------------------------------------ the system interface
     def _account_removal(self, name, before, state) -> None:
-        self.removed_energy[name] = self.removed_energy.get(name, 0.0) + before - _kinetic(state)
+        self.removed_energy[name] = self.removed_energy.get(name, 0.0) + before - kinetic_energy(state)
 
     def constrain_velocity(self, state) -> None:
-        before = _kinetic(state)
+        before = kinetic_energy(state)
         for boundary in self.boundaries:
             boundary.constrain_velocity(state, self.on_axis)
         self._account_removal("velocity constraints", before, state)
@@ -195,11 +191,11 @@ class CollocationWorkspace(Workspace):
         if self.smoother is not None:
             # A smoother that deposits what it removes as internal energy loses none.
             deposits = getattr(self.smoother, "conserve_energy", False)
-            before = None if deposits else _kinetic(state)
+            before = None if deposits else kinetic_energy(state)
             self.smoother.apply(state, self.derivatives)
             if before is not None:
                 self._account_removal("smoothing", before, state)
-        before = _kinetic(state)
+        before = kinetic_energy(state)
         for boundary in self.boundaries:
             boundary.after_step(state, self.on_axis)
         self._account_removal("contact resets", before, state)
