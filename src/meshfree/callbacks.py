@@ -1,6 +1,8 @@
 """Callbacks any scene can pass to `Simulation.run`: time histories, snapshots and stop
 criteria. A callback is called with the simulation after every step; a stop criterion
-returns True to end the run and says why in ``reason``."""
+returns True to end the run and says why in ``reason``. Each keeps its memory in a checkpoint
+through ``memory()`` and ``restore_memory(memory)`` (`meshfree.checkpoints`); a callback of a
+user's own with memory of its own does the same."""
 
 from __future__ import annotations
 
@@ -29,6 +31,12 @@ class History:
             return
         self.rows.append(tuple(float(probe(simulation)) for probe in self.probes.values()))
 
+    def memory(self) -> dict:
+        return {"rows": np.asarray(self.rows, dtype=float).reshape(len(self.rows), len(self.columns))}
+
+    def restore_memory(self, memory) -> None:
+        self.rows = [tuple(row) for row in np.asarray(memory["rows"]).tolist()]
+
     def array(self) -> np.ndarray:
         return np.asarray(self.rows)
 
@@ -50,6 +58,13 @@ class Snapshots:
             shot = {"time": state.time}
             shot.update({name: state.arrays[name].copy() for name in self.fields if name in state})
             self.taken[self.pending.pop(0)] = shot
+
+    def memory(self) -> dict:
+        return {"pending": list(self.pending), "taken": [[when, shot] for when, shot in self.taken.items()]}
+
+    def restore_memory(self, memory) -> None:
+        self.pending = [float(when) for when in memory["pending"]]
+        self.taken = {float(when): dict(shot) for when, shot in memory["taken"]}
 
 
 class PlasticWorkSettled:
@@ -73,6 +88,15 @@ class PlasticWorkSettled:
         self.reason = f"plastic work grew by {100 * growth:.3g} % over the last {self.window * 1e6:g} us"
         return growth <= self.tolerance
 
+    def memory(self) -> dict:
+        return {"times": np.asarray(self.times, dtype=float), "work": np.asarray(self.work, dtype=float),
+                "reason": self.reason}
+
+    def restore_memory(self, memory) -> None:
+        self.times = np.asarray(memory["times"]).tolist()
+        self.work = np.asarray(memory["work"]).tolist()
+        self.reason = memory["reason"]
+
 
 class KineticEnergyBelow:
     """True once the kinetic energy is below ``fraction`` of the initial total energy."""
@@ -89,6 +113,12 @@ class KineticEnergyBelow:
         self.reason = f"kinetic energy {100 * share:.3g} % of the initial energy"
         return share < self.fraction
 
+    def memory(self) -> dict:
+        return {"reason": self.reason}
+
+    def restore_memory(self, memory) -> None:
+        self.reason = memory["reason"]
+
 
 class AllOf:
     """True when every criterion is; ``reason`` joins theirs."""
@@ -101,3 +131,13 @@ class AllOf:
         results = [criterion(simulation) for criterion in self.criteria]  # each keeps its own memory
         self.reason = " and ".join(c.reason for c in self.criteria)
         return all(results)
+
+    def memory(self) -> dict:
+        return {"reason": self.reason,
+                "criteria": [c.memory() if hasattr(c, "memory") else None for c in self.criteria]}
+
+    def restore_memory(self, memory) -> None:
+        self.reason = memory["reason"]
+        for criterion, remembered in zip(self.criteria, memory["criteria"]):
+            if remembered is not None:
+                criterion.restore_memory(remembered)

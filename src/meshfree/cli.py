@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import sys
 import time
 from pathlib import Path
@@ -20,6 +21,7 @@ import numpy as np
 from . import __version__, plugins
 from .basis import CSPM, MSPH, SPH
 from .kernels import RevisedGaussian
+from .simulation import ConfigurationError
 from .verification import convergence_study, rod_lattice
 
 
@@ -102,10 +104,9 @@ def _noh(arguments) -> int:
 
     from .dissipation import ArtificialHeatConduction, CompressionViscosity, MonaghanViscosity
     from .problems import noh
-    from .simulation import ConfigurationError, SimulationUnstable
+    from .simulation import SimulationUnstable
 
-    output = Path(arguments.output)
-    output.mkdir(parents=True, exist_ok=True)
+    output = _output_of(arguments, "output/noh")
     try:
         simulation = noh.build(
             particles=arguments.particles,
@@ -121,9 +122,17 @@ def _noh(arguments) -> int:
         )
     except ValueError as error:  # a bad option value, named by the component that refused it
         raise ConfigurationError(str(error)) from None
+    scene = _scene_of(arguments)
+    checkpoint = _restart_checkpoint(arguments, output, scene)
+    if checkpoint is not None:
+        simulation.restore(checkpoint)
+    if not simulation.state.time < arguments.end_time < np.inf:
+        after = "0" if checkpoint is None else f"the checkpoint's t = {simulation.state.time!r}"
+        raise ConfigurationError(f"--end-time must be a finite time after {after}, got {arguments.end_time!r}")
+    output.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     try:
-        simulation.run(arguments.end_time, progress=not arguments.quiet)
+        simulation.run(arguments.end_time, progress=not arguments.quiet, **_checkpointing(arguments, output, scene))
     except SimulationUnstable as error:
         summary = {
             "status": "unstable",
@@ -138,11 +147,62 @@ def _noh(arguments) -> int:
         (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         print(f"Noh run stopped: {error}", file=sys.stderr)
         return 1
-    summary = {"status": "finished", **noh.analyse(simulation, time.perf_counter() - start)}
+    summary = {"status": "finished", **noh.analyse(simulation, time.perf_counter() - start),
+               "restarted_from_step": None if checkpoint is None else checkpoint.step}
     paths = noh.write_outputs(simulation, summary, output)
     print(noh.text_report(summary))
     print("  wrote " + ", ".join(str(p) for p in paths))
     return 0
+
+
+#: Options that say how a run is carried out, not what is simulated: a restart may change them.
+_NOT_SCENE = {"command", "run", "output", "quiet", "restart", "checkpoint_every", "end_time"}
+
+
+def _output_of(arguments, default) -> Path:
+    if arguments.restart is not None and arguments.output is not None and Path(arguments.output) != Path(arguments.restart):
+        raise ConfigurationError(f"--restart {arguments.restart} continues the run in that directory; "
+                                 f"--output {arguments.output} names another")
+    return Path(arguments.restart or arguments.output or default)
+
+
+def _scene_of(arguments) -> dict:
+    """The options that define what is simulated, as recorded in a checkpoint."""
+    return {key: value for key, value in sorted(vars(arguments).items()) if key not in _NOT_SCENE}
+
+
+def _checkpointing(arguments, output, scene) -> dict:
+    if arguments.checkpoint_every is None:
+        return {}
+    return {"checkpoint_every": arguments.checkpoint_every, "checkpoint_directory": output / "checkpoints",
+            "checkpoint_scene": scene}
+
+
+def _restart_checkpoint(arguments, output, scene):
+    """The newest good checkpoint of ``--restart DIR`` (None without it), after checking that
+    it belongs to this scene and this code."""
+    from . import checkpoints
+
+    if arguments.restart is None:
+        return None
+    try:
+        checkpoint = checkpoints.latest(output / "checkpoints", scene=scene,
+                                        report=lambda message: print(message, file=sys.stderr))
+    except checkpoints.CheckpointError as error:
+        raise ConfigurationError(f"--restart {arguments.restart}: {error}") from None
+    print(f"continuing from {checkpoint.path.name}: step {checkpoint.step}, t = {checkpoint.time:.6g} s",
+          file=sys.stderr)
+    return checkpoint
+
+
+def _positive_time(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a time in seconds, got {text!r}") from None
+    if not (np.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"expected a positive time in seconds, got {text!r}")
+    return value
 
 
 def _taylor_scene(arguments) -> dict:
@@ -150,7 +210,6 @@ def _taylor_scene(arguments) -> dict:
     ConfigurationError naming the option."""
     from .material_files import MaterialFileError, load_material
     from .problems import taylor
-    from .simulation import ConfigurationError
 
     given = {"--diameter-mm": arguments.diameter_mm, "--length-mm": arguments.length_mm, "--speed-m-s": arguments.speed_m_s}
     scene = {}
@@ -188,20 +247,25 @@ def _taylor(arguments) -> int:
     import json
 
     from .problems import taylor
-    from .simulation import ConfigurationError, SimulationUnstable
+    from .simulation import SimulationUnstable
 
     scene = _taylor_scene(arguments)
-    output = Path(arguments.output)
+    output = _output_of(arguments, "output/taylor")
     end_time = scene.pop("end_time")
     try:
         # Built before anything is written, so that a bad option loses nothing.
         simulation = taylor.build(**scene, failure_directory=output)
     except ValueError as error:
         raise ConfigurationError(str(error)) from None
+    recorded = _scene_of(arguments)
+    if arguments.material is not None:
+        recorded["material_sha256"] = hashlib.sha256(Path(arguments.material).read_bytes()).hexdigest()
+    checkpoint = _restart_checkpoint(arguments, output, recorded)
     output.mkdir(parents=True, exist_ok=True)
     try:
         simulation, summary, history, snapshots = taylor.run(**scene, simulation=simulation, end_time=end_time,
-                                                             progress=not arguments.quiet)
+                                                             progress=not arguments.quiet, restart=checkpoint,
+                                                             **_checkpointing(arguments, output, recorded))
     except SimulationUnstable as error:
         (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)}, indent=2) + "\n")
         print(f"Taylor run stopped: {error}", file=sys.stderr)
@@ -220,7 +284,8 @@ def _table1(arguments) -> int:
     if bad:
         raise SystemExit(f"--tests takes test numbers 1-12, got {bad}")
     summary = campaign.table1(tests=tests, scheduler=arguments.scheduler, output=arguments.output,
-                              progress=not arguments.quiet, formulation=arguments.formulation)
+                              progress=not arguments.quiet, formulation=arguments.formulation,
+                              sweep_options=_sweep_options(arguments))
     print((Path(arguments.output) / "table1.md").read_text())
     for name in ("final_length", "undeformed_length", "impact_face_diameter"):
         print(f"max |error| {name.replace('_', ' ')}: {summary[f'max_error_{name}_pct']:.1f} % "
@@ -239,13 +304,34 @@ def _study(arguments) -> int:
         kind = int if arguments.kind == "particles" else float
         values = [kind(v) for v in arguments.values.split(",")]
     rows = campaign.study(arguments.kind, scheduler=arguments.scheduler, output=output, progress=not arguments.quiet,
-                          values=values)
+                          values=values, sweep_options=_sweep_options(arguments))
     print((Path(output) / "study.md").read_text())
     return 1 if any(row["status"] != "finished" for row in rows) else 0
 
 
+def _sweep_options(arguments) -> dict:
+    return {"retry_failed": arguments.retry_failed, "reuse_stale": arguments.reuse_stale,
+            "checkpoint_every": arguments.checkpoint_every}
+
+
+def _add_sweep_options(command) -> None:
+    command.add_argument("--retry-failed", action="store_true", help="run the runs recorded as failed again")
+    command.add_argument("--reuse-stale", action="store_true",
+                         help="reuse records made by another code version (by default their runs are done again)")
+    command.add_argument("--checkpoint-every", type=_positive_time, default=None, metavar="T",
+                         help="each run writes checkpoints every T simulated seconds, and a run interrupted with "
+                              "the sweep continues from its own")
+
+
 def _registered(kind) -> list[str]:
     return sorted(plugins.available(kind))
+
+
+def _add_checkpoint_options(command) -> None:
+    command.add_argument("--checkpoint-every", type=_positive_time, default=None, metavar="T",
+                         help="write a checkpoint to OUTPUT/checkpoints every T simulated seconds (the newest 3 kept)")
+    command.add_argument("--restart", default=None, metavar="OUTPUT",
+                         help="continue the run of OUTPUT from its newest good checkpoint, with the same options")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -276,7 +362,8 @@ def build_parser() -> argparse.ArgumentParser:
     noh.add_argument("--cfl", type=float, default=0.2, metavar="C", help="Courant number of eq. 3.22 (default 0.2)")
     noh.add_argument("--compression-number", type=float, default=None, metavar="C",
                      help="also limit dt to C / max|div U| (off in the paper)")
-    noh.add_argument("--output", default="output/noh", metavar="DIR")
+    noh.add_argument("--output", default=None, metavar="DIR", help="default output/noh")
+    _add_checkpoint_options(noh)
     noh.add_argument("--quiet", action="store_true", help="no progress bar")
     noh.set_defaults(run=_noh)
     taylor = commands.add_parser("taylor", help="the Taylor impact test of a rod on a rigid anvil")
@@ -303,7 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
     taylor.add_argument("--kernel", choices=_registered("kernel"), default="revised_gaussian")
     taylor.add_argument("--end-time", type=float, default=None, metavar="T",
                         help="seconds; default: until the rod has finished deforming (at most 200 us)")
-    taylor.add_argument("--output", default="output/taylor", metavar="DIR")
+    taylor.add_argument("--output", default=None, metavar="DIR", help="default output/taylor")
+    _add_checkpoint_options(taylor)
     taylor.add_argument("--quiet", action="store_true", help="no progress bar")
     taylor.set_defaults(run=_taylor)
     table1 = commands.add_parser("table1", help="the twelve House-Lewis tests with Table 1's settings, on dask")
@@ -313,6 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
     table1.add_argument("--formulation", choices=("variational", "updated"), default="variational",
                         help="the updated formulation runs with the paper's a_cs = 0.2")
     table1.add_argument("--quiet", action="store_true")
+    _add_sweep_options(table1)
     table1.set_defaults(run=_table1)
     study = commands.add_parser("study", help="a parameter study of test 7, on dask")
     study.add_argument("kind", choices=("particles", "smoothing-length", "hourglass", "a-cs"))
@@ -321,6 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--scheduler", default=None, metavar="ADDRESS")
     study.add_argument("--output", default=None, metavar="DIR")
     study.add_argument("--quiet", action="store_true")
+    _add_sweep_options(study)
     study.set_defaults(run=_study)
     return parser
 
@@ -328,7 +418,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     arguments = parser.parse_args(argv)
-    from .simulation import ConfigurationError
 
     try:
         return arguments.run(arguments)

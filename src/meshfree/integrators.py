@@ -46,6 +46,14 @@ class Integrator(abc.ABC):
         self.steps += 1
         self.last_dt = dt
 
+    def memory(self) -> dict:
+        """The integrator's memory between steps, for a checkpoint."""
+        return {"steps": self.steps, "last_dt": self.last_dt}
+
+    def restore_memory(self, memory) -> None:
+        self.steps = int(memory["steps"])
+        self.last_dt = None if memory["last_dt"] is None else float(memory["last_dt"])
+
     def synchronised_velocity(self, state):
         """The velocity at the same time as the positions (for output and energy accounts)."""
         return state.velocity

@@ -203,3 +203,18 @@ class NeighborCache:
         self._points, self._radius, self._key = points.copy(), radius.copy(), key
         self.builds += 1
         return self._list
+
+    def memory(self) -> dict:
+        """The current list and where it was built (for a checkpoint): a restarted run then
+        rebuilds its lists at the same steps as the run it continues."""
+        if self._list is None:
+            return {"builds": self.builds}
+        return {"builds": self.builds, "offsets": self._list.offsets, "indices": self._list.indices,
+                "points": self._points, "radius": self._radius, "key": self._key.hex()}
+
+    def restore_memory(self, memory) -> None:
+        self.builds = int(memory["builds"])
+        if "offsets" in memory:
+            self._list = NeighborList(offsets=np.array(memory["offsets"]), indices=np.array(memory["indices"]))
+            self._points, self._radius = np.array(memory["points"]), np.array(memory["radius"])
+            self._key = bytes.fromhex(memory["key"])

@@ -249,13 +249,33 @@ class Simulation:
         progress: bool = True,
         callbacks: Sequence[Callable[["Simulation"], None]] = (),
         stop_when: Callable[["Simulation"], bool] | None = None,
+        checkpoint_every: float | None = None,
+        checkpoint_directory=None,
+        checkpoint_scene: Mapping | None = None,
+        keep_checkpoints: int = 3,
     ) -> ParticleState:
         """Advance to ``end_time`` (or ``max_steps`` steps, or until ``stop_when(simulation)``
         is true after a step). ``callbacks`` are called after each step with the simulation.
-        Returns the state."""
+        Returns the state.
+
+        With ``checkpoint_every`` (simulated seconds) a checkpoint is written to
+        ``checkpoint_directory`` each time the time passes a multiple of it
+        (`meshfree.checkpoints`), with ``checkpoint_scene`` (a JSON-able mapping of the scene's
+        parameters) to check a restart against; the newest ``keep_checkpoints`` are kept.
+        `restore` continues from one."""
         state, workspace = self.state, self.workspace
         if not (math.isfinite(end_time) and end_time > state.time):
             raise ValueError(f"end_time must be a finite time after t = {state.time}, got {end_time!r}")
+        next_checkpoint = None
+        if checkpoint_every is not None:
+            if not (isinstance(checkpoint_every, (int, float)) and math.isfinite(checkpoint_every)
+                    and checkpoint_every > 0.0):
+                raise ValueError(f"checkpoint_every must be a positive time in seconds, got {checkpoint_every!r}")
+            if checkpoint_directory is None:
+                raise ValueError("checkpoint_every needs a checkpoint_directory to write to")
+            if not (isinstance(keep_checkpoints, int) and keep_checkpoints >= 1):
+                raise ValueError(f"keep_checkpoints must be a positive number, got {keep_checkpoints!r}")
+            next_checkpoint = (math.floor(state.time / checkpoint_every) + 1) * checkpoint_every
         bar = _progress_bar(progress, state.time, end_time)
         last_good = state.copy()
         fields = _flat_views(state)  # made once: the health check runs over them
@@ -290,12 +310,74 @@ class Simulation:
                     callback(self)
                 if bar is not None:
                     bar.update(dt)
-                if stop_when is not None and stop_when(self):
+                stopping = stop_when is not None and stop_when(self)
+                # A step shortened to land on end_time belongs to this run's end only: no
+                # checkpoint there, so that every checkpoint lies on the trajectory of any
+                # longer run of the same scene.
+                if (next_checkpoint is not None and state.time >= next_checkpoint * (1.0 - 1e-12) and not stopping
+                        and dt == stable_dt):
+                    self.checkpoint(checkpoint_directory, callbacks=callbacks, stop_when=stop_when,
+                                    scene=checkpoint_scene, keep=keep_checkpoints)
+                    next_checkpoint = (math.floor(state.time / checkpoint_every * (1.0 + 1e-12)) + 1) * checkpoint_every
+                if stopping:
                     break
         finally:
             if bar is not None:
                 bar.close()
         return state
+
+
+    # ------------------------------------------------------------------ checkpoints
+    def _memory(self, callbacks, stop_when) -> dict:
+        observers = list(callbacks) + ([stop_when] if stop_when is not None else [])
+        return {
+            "integrator": self.integrator.memory(),
+            "first_dt": self._first_dt,
+            "workspace": self.workspace.memory(),
+            "observers": [{"type": type(observer).__qualname__,
+                           "memory": observer.memory() if hasattr(observer, "memory") else None}
+                          for observer in observers],
+        }
+
+    def checkpoint(self, directory, *, callbacks=(), stop_when=None, scene=None, keep: int = 3) -> Path:
+        """Write a checkpoint of this simulation now (`meshfree.checkpoints`), with the memory of
+        ``callbacks`` and ``stop_when`` that have one (``memory()``); returns its path."""
+        from . import checkpoints
+
+        state = self.state
+        return checkpoints.write(directory, fields=state.arrays, time=state.time, step=state.step,
+                                 memory=self._memory(callbacks, stop_when), scene=dict(scene or {}), keep=keep)
+
+    def restore(self, checkpoint, *, callbacks=(), stop_when=None) -> None:
+        """Continue from ``checkpoint`` (a `meshfree.checkpoints.Checkpoint`, read and verified
+        by the caller): this simulation must be built from the same scene, and ``callbacks``
+        and ``stop_when`` must be the same kinds, in the same order, as those of the run that
+        wrote it. The run that follows is the one the original run would have taken."""
+        from .checkpoints import CheckpointMismatch
+
+        state = self.state
+        if set(checkpoint.fields) != set(state.arrays):
+            raise CheckpointMismatch(f"{checkpoint.path} holds the fields {sorted(checkpoint.fields)}; this scene has "
+                                     f"{sorted(state.arrays)}")
+        for name, values in checkpoint.fields.items():
+            if values.shape != state.arrays[name].shape:
+                raise CheckpointMismatch(f"{checkpoint.path}: field {name!r} has shape {values.shape}; this scene's is "
+                                         f"{state.arrays[name].shape}")
+        memory = checkpoint.memory
+        observers = list(callbacks) + ([stop_when] if stop_when is not None else [])
+        kinds = [type(observer).__qualname__ for observer in observers]
+        stored = [entry["type"] for entry in memory["observers"]]
+        if kinds != stored:
+            raise CheckpointMismatch(f"{checkpoint.path} was written with the callbacks {stored}; this run has {kinds}")
+        for name, values in checkpoint.fields.items():
+            state.arrays[name][...] = values
+        state.time, state.step = checkpoint.time, checkpoint.step
+        self.integrator.restore_memory(memory["integrator"])
+        self._first_dt = memory["first_dt"]
+        self.workspace.restore_memory(state, memory["workspace"])
+        for observer, entry in zip(observers, memory["observers"]):
+            if entry["memory"] is not None:
+                observer.restore_memory(entry["memory"])
 
 
 def _flat_views(state):

@@ -97,3 +97,15 @@ class Workspace(abc.ABC):
     def energy_terms(self, state) -> dict[str, float]:
         """Energy this formulation dissipated or removed [J], by name (default: none)."""
         return {}
+
+    def memory(self) -> dict:
+        """What a checkpoint must keep for the next step to be the one an uninterrupted run
+        takes (`meshfree.checkpoints`): here div U of the last step (the time-step control
+        reads it) and the axis flags; subclasses add their own."""
+        return {"divergence": np.array(self.divergence), "on_axis": np.array(self.on_axis)}
+
+    def restore_memory(self, state, memory) -> None:
+        """Continue from a checkpoint: the kinematics at the restored state, then the memory."""
+        self.prepare(state)
+        self.divergence[...] = memory["divergence"]
+        self.on_axis[...] = memory["on_axis"]

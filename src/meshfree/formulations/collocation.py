@@ -212,3 +212,16 @@ class CollocationWorkspace(Workspace):
 
     def energy_terms(self, state):
         return {f"removed by {name}": value for name, value in self.removed_energy.items()}
+
+    def memory(self) -> dict:
+        return {**super().memory(), "removed_energy": dict(self.removed_energy),
+                "neighbor_cache": self.neighbor_cache.memory()}
+
+    def restore_memory(self, state, memory) -> None:
+        # The lists first, so that the kinematics are taken on the lists of the original run.
+        self.neighbor_cache.restore_memory(memory["neighbor_cache"])
+        self.prepare(state)
+        self._rates(state)
+        self.on_axis[...] = memory["on_axis"]
+        self.divergence = np.array(memory["divergence"])
+        self.removed_energy = {name: float(value) for name, value in memory["removed_energy"].items()}

@@ -36,15 +36,19 @@ _QUANTITIES = (
 )
 
 
-def table1(*, tests=tuple(range(1, 13)), scheduler=None, output="output/table1", progress=True, settings=None, **extra):
+def table1(*, tests=tuple(range(1, 13)), scheduler=None, output="output/table1", progress=True, settings=None,
+           sweep_options=None, **extra):
     """Run the House-Lewis tests with Table 1's settings; write table1.csv, table1.md,
-    summary.json and parity.png to ``output``. Returns the summary dict."""
+    summary.json and parity.png to ``output``. ``sweep_options`` are keywords of
+    `meshfree.sweep.run_sweep` (``retry_failed``, ``reuse_stale``, ``checkpoint_every``); the
+    other keywords are settings of every run. Returns the summary dict."""
     output = Path(output)
     settings = dict(TABLE1_SETTINGS if settings is None else settings)
     if extra.get("formulation") == "updated":
         settings.setdefault("a_cs", PAPER_TABLE1_SMOOTHING)
     runs = [{"test": int(test), **settings, **extra} for test in tests]
-    records = run_sweep(taylor.case, runs, output=output, scheduler=scheduler, progress=progress)
+    records = run_sweep(taylor.case, runs, output=output, scheduler=scheduler, progress=progress,
+                        **(sweep_options or {}))
     rows = []
     for run, record in zip(runs, records):
         reference = taylor.TEST_TABLE[run["test"]]
@@ -133,9 +137,10 @@ def _parity_plot(rows, path):
     return path
 
 
-def study(kind: str, *, scheduler=None, output=None, progress=True, values=None, **extra):
+def study(kind: str, *, scheduler=None, output=None, progress=True, values=None, sweep_options=None, **extra):
     """One of the paper's parameter studies of test 7; writes study.csv, study.md and
-    study.png (overlaid tail-velocity and impact-face-radius histories). Returns the rows."""
+    study.png (overlaid tail-velocity and impact-face-radius histories). ``sweep_options`` as
+    in `table1`. Returns the rows."""
     if kind not in STUDIES:
         raise ValueError(f"study must be one of {sorted(STUDIES)}, got {kind!r}")
     parameter, default_values, settings = STUDIES[kind]
@@ -143,7 +148,8 @@ def study(kind: str, *, scheduler=None, output=None, progress=True, values=None,
     output = Path(output if output is not None else f"output/study-{kind}")
     base = {"test": 7, "radial_particles": 20, "smoothing_ratio": 1.5, **settings, **extra}
     runs = [{**base, parameter: value} for value in values]
-    records = run_sweep(taylor.case, runs, output=output, scheduler=scheduler, progress=progress)
+    records = run_sweep(taylor.case, runs, output=output, scheduler=scheduler, progress=progress,
+                        **(sweep_options or {}))
     rows = []
     for value, record in zip(values, records):
         result = record.get("result", {})

@@ -9,6 +9,8 @@ the House-Lewis tests of its Table 1).
 
 from __future__ import annotations
 
+import json
+
 from ...setups import rod_lattice
 from .analysis import HISTORY_COLUMNS, RodIdentity, measures, run, undeformed_length
 from .report import comparison_table, text_report, write_outputs
@@ -24,8 +26,22 @@ __all__ = [
 def case(parameters: dict) -> dict:
     """One Taylor run as a sweep task: ``parameters`` are keywords of `run` and `build`
     (a material file path under ``material_file``). Returns the summary with the history rows
-    (JSON-serialisable)."""
+    (JSON-serialisable).
+
+    With ``checkpoint_directory`` and ``checkpoint_every`` among the parameters the run writes
+    checkpoints there and, if that directory already holds one of the same parameters (a run
+    interrupted with its sweep), continues from the newest good one."""
     parameters = dict(parameters)
+    checkpoint_directory = parameters.pop("checkpoint_directory", None)
+    checkpoint_every = parameters.pop("checkpoint_every", None)
+    scene = json.loads(json.dumps(parameters, sort_keys=True))  # what the checkpoints are checked against
+    if checkpoint_directory is not None:
+        from ... import checkpoints
+
+        parameters.update(checkpoint_directory=checkpoint_directory, checkpoint_every=checkpoint_every,
+                          checkpoint_scene=scene)
+        if checkpoints.checkpoint_files(checkpoint_directory):
+            parameters["restart"] = checkpoints.latest(checkpoint_directory, scene=scene)
     parameters.setdefault("progress", False)
     material_file = parameters.pop("material_file", None)
     if material_file is not None:

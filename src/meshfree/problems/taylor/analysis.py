@@ -133,9 +133,15 @@ def tail_velocity_drop(history: History, fraction: float = 0.01) -> float | None
 
 
 def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress: bool = True,
-        history_every: int = 10, drift_time: float = DRIFT_TIME, simulation=None, **scene):
+        history_every: int = 10, drift_time: float = DRIFT_TIME, simulation=None, checkpoint_every=None,
+        checkpoint_directory=None, checkpoint_scene=None, restart=None, **scene):
     """Build (``scene`` are the keywords of `build`) and run one Taylor impact; ``simulation``
     is the scene already built from the same keywords, if the caller has it.
+
+    ``checkpoint_every`` (simulated seconds), ``checkpoint_directory`` and ``checkpoint_scene``
+    are those of `Simulation.run`; ``restart`` is a `meshfree.checkpoints.Checkpoint` of the
+    same scene to continue from (with the histories and the stop criterion's memory), and the
+    outputs are those of the uninterrupted run.
 
     Without ``end_time`` the run stops when the plastic work has settled (less than 0.1 %
     growth over 5 us) and the kinetic energy is below 2 % of the initial energy, at
@@ -159,9 +165,14 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
     history = History(simulation, _probes(identity), every=history_every)
     snapshots = Snapshots([15e-6, 30e-6], fields=("position", "plastic_strain", "temperature"))
     stop = None if end_time is not None else AllOf(PlasticWorkSettled(), KineticEnergyBelow(KINETIC_FRACTION))
+    callbacks = [impulse, history, snapshots]
+    if restart is not None:
+        simulation.restore(restart, callbacks=callbacks, stop_when=stop)
+    first_step = simulation.state.step
     start = clock.perf_counter()
     simulation.run(end_time if end_time is not None else maximum_time, progress=progress,
-                   callbacks=[impulse, history, snapshots], stop_when=stop)
+                   callbacks=callbacks, stop_when=stop, checkpoint_every=checkpoint_every,
+                   checkpoint_directory=checkpoint_directory, checkpoint_scene=checkpoint_scene)
     wall = clock.perf_counter() - start
     history(simulation, force=True)
     state = simulation.state
@@ -187,7 +198,8 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
         "end_time_us": stop_time * 1e6,
         "stop_reason": stop_reason,
         "wall_seconds": wall,
-        "particle_steps_per_second": state.particle_count * steps / wall,
+        "particle_steps_per_second": state.particle_count * (steps - first_step) / wall,
+        "restarted_from_step": None if restart is None else restart.step,
         **at_stop,
         "energy": energy,
         "energy_error": energy["error"],
@@ -239,6 +251,13 @@ class AnvilImpulse:
         self.impulse += kick * self.force
         self.dt = dt
         self.force = self._boundary_force(simulation)
+
+    def memory(self) -> dict:
+        return {"initial": self.initial, "impulse": self.impulse, "force": self.force, "dt": self.dt}
+
+    def restore_memory(self, memory) -> None:
+        self.initial, self.impulse, self.force, self.dt = (memory["initial"], memory["impulse"], memory["force"],
+                                                            memory["dt"])
 
     def report(self, simulation) -> dict:
         state = simulation.state

@@ -93,7 +93,8 @@ def text_report(summary: dict) -> str:
 
 
 def write_outputs(simulation, summary, history, snapshots, output) -> list:
-    """summary.json, history.csv, histories.png (Figs. 2-5) and contours.png (Figs. 6, 8)."""
+    """summary.json, history.csv, final_state.npz (every field at the end),
+    histories.png (Figs. 2-5) and contours.png (Figs. 6, 8)."""
     output = Path(output)
     output.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -107,6 +108,7 @@ def write_outputs(simulation, summary, history, snapshots, output) -> list:
         for row in history.rows:
             writer.writerow([f"{value:.8g}" for value in row])
     paths.append(path)
+    paths.append(simulation.state.save(output / "final_state.npz"))
     paths.append(plot_histories(history, output / "histories.png"))
     if snapshots.taken:
         paths.append(plot_contours(snapshots, output / "contours.png"))
