@@ -244,3 +244,42 @@ def test_johnson_cook_single_pass_update_equals_the_general_one(seed, dt):
     yielded = states[1].plastic_strain > before
     assert yielded.any() and not yielded.all()  # both kinds of particle were tried
     np.testing.assert_array_equal(states[0].storage, states[1].storage)
+
+
+def test_the_built_in_4340_steel_has_the_papers_constants():
+    """Batra & Zhang 2008, section 4.2 (low-strength 4340 steel, from their ref. [25]):
+    rho = 7830 kg/m^3, mu = 82.9 GPa, K = 169.1 GPa, C = 460 J/(kg K), A = 792 MPa,
+    B = 510 MPa, n = 0.26, C = 0.014, m = 1.03, T_M = 1293 K, T_room = 293 K, rate_0 = 1/s.
+    Typed here from the paper, not from the code."""
+    steel = mf.materials.JohnsonCook.low_strength_4340_steel()
+    assert steel.eos.reference_density == 7830.0
+    assert steel.shear_modulus == 82.9e9
+    assert steel.eos.bulk_modulus == 169.1e9
+    assert steel.specific_heat == 460.0
+    assert (steel.yield_stress, steel.hardening_modulus, steel.hardening_exponent) == (792e6, 510e6, 0.26)
+    assert (steel.strain_rate_coefficient, steel.thermal_exponent) == (0.014, 1.03)
+    assert (steel.melt_temperature, steel.room_temperature, steel.reference_strain_rate) == (1293.0, 293.0, 1.0)
+
+
+#: Johnson-Cook flow stress of the paper's steel (eq. 3.7) at four points, worked out by hand:
+#: (plastic strain, rate [1/s], T [K]) -> sigma_Y [MPa], with its three factors.
+JOHNSON_COOK_BY_HAND = [
+    # (792 + 510 * 0.1**0.26) = 1072.2658; 1 + 0.014 ln 1000 = 1.0967086; T* = 0
+    ((0.1, 1e3, 293.0), 1175.9631464),
+    # (792 + 510 * 0.5**0.26) = 1217.8948; rate at the reference: 1; 1 - 0.5**1.03 = 0.5102899
+    ((0.5, 1.0, 793.0), 621.4793761),
+    # A alone = 792; 1 + 0.014 ln 1e5 = 1.1611810; 1 - 0.25**1.03 = 0.7601840
+    ((0.0, 1e5, 543.0), 699.1072305),
+    # (792 + 510 * 1.2**0.26) = 1326.7580; 1 + 0.014 ln 5e4 = 1.1514769; 1 - 0.75**1.03 = 0.2564450
+    ((1.2, 5e4, 1043.0), 391.7790192),
+]
+
+
+@pytest.mark.parametrize("point, expected_mpa", JOHNSON_COOK_BY_HAND)
+def test_johnson_cook_flow_stress_equals_values_worked_out_by_hand(point, expected_mpa):
+    steel = mf.materials.JohnsonCook.low_strength_4340_steel()
+    strain, rate, temperature = (np.array([value]) for value in point)
+    assert float(steel.flow_stress(strain, rate, temperature)[0]) / 1e6 == pytest.approx(expected_mpa, rel=1e-9)
+    compiled = np.empty(1)
+    steel.flow_stress_into(strain, rate, temperature, compiled)
+    assert compiled[0] / 1e6 == pytest.approx(expected_mpa, rel=1e-9)

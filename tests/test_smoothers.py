@@ -25,12 +25,22 @@ def _state_and_derivatives(seed=0):
     return state, Derivatives(mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()), cloud)
 
 
+def _brute_force_shepard_average(values, positions, volumes, smoothing_length):
+    """sum_j f_j W_ij V_j / sum_j W_ij V_j over every pair, with the revised Gauss shape of
+    eq. 2.8 written out, w(q) = exp(-q**2) - exp(-4) for q = r / h < 2 (its normalisation
+    cancels): an oracle that shares no code with the smoother or the basis."""
+    distance = np.linalg.norm(positions[:, None, :] - positions[None, :, :], axis=2)
+    q = distance / smoothing_length[:, None]
+    weights = np.where(q < 2.0, np.exp(-q**2) - np.exp(-4.0), 0.0) * volumes[None, :]
+    return weights @ values / weights.sum(axis=1)
+
+
 def test_smoothing_relaxes_toward_the_kernel_average_by_a_cs():
     state, derivatives = _state_and_derivatives()
     before = state.density.copy()
-    average = derivatives.shepard_average(before)
+    average = _brute_force_shepard_average(before, state.position, state.mass / state.density, state.smoothing_length)
     mf.smoothers.ConservativeSmoothing(coefficient=0.3, fields=("density",)).apply(state, derivatives)
-    np.testing.assert_allclose(state.density, before + 0.3 * (average - before))
+    np.testing.assert_allclose(state.density, before + 0.3 * (average - before), rtol=1e-12)
     assert np.ptp(state.density) < np.ptp(before)
 
 

@@ -163,7 +163,10 @@ def _output_of(arguments, default) -> Path:
     if arguments.restart is not None and arguments.output is not None and Path(arguments.output) != Path(arguments.restart):
         raise ConfigurationError(f"--restart {arguments.restart} continues the run in that directory; "
                                  f"--output {arguments.output} names another")
-    return Path(arguments.restart or arguments.output or default)
+    output = Path(arguments.restart or arguments.output or default)
+    if output.exists() and not output.is_dir():
+        raise ConfigurationError(f"--output {output} is a file; the outputs need a directory")
+    return output
 
 
 def _scene_of(arguments) -> dict:
@@ -234,11 +237,18 @@ def _taylor_scene(arguments) -> dict:
         scene["test"] = 7 if arguments.test is None else arguments.test
     if arguments.end_time is not None and not (np.isfinite(arguments.end_time) and arguments.end_time > 0.0):
         raise ConfigurationError(f"--end-time must be a positive time in seconds, got {arguments.end_time!r}")
-    if not 0.0 <= arguments.hourglass <= 10.0:
-        raise ConfigurationError(f"--hourglass must be in [0, 10], got {arguments.hourglass!r}")
+    # Each stabiliser belongs to one formulation: an option of the other would be ignored.
+    owners = {"--hourglass": ("variational", arguments.hourglass), "--a-cs": ("updated", arguments.a_cs)}
+    for option, (formulation, value) in owners.items():
+        if value is not None and arguments.formulation != formulation:
+            raise ConfigurationError(f"{option} {value!r} applies to --formulation {formulation} only; this run is "
+                                     f"--formulation {arguments.formulation}")
+    hourglass = 0.1 if arguments.hourglass is None else arguments.hourglass
+    if not 0.0 <= hourglass <= 10.0:
+        raise ConfigurationError(f"--hourglass must be in [0, 10], got {hourglass!r}")
     scene.update(radial_particles=arguments.radial_particles, smoothing_ratio=arguments.smoothing_ratio,
-                 a_cs=arguments.a_cs, basis=arguments.basis, kernel=arguments.kernel,
-                 formulation=arguments.formulation, hourglass=arguments.hourglass, end_time=arguments.end_time,
+                 a_cs=0.3 if arguments.a_cs is None else arguments.a_cs, basis=arguments.basis, kernel=arguments.kernel,
+                 formulation=arguments.formulation, hourglass=hourglass, end_time=arguments.end_time,
                  courant_number=arguments.cfl)
     return scene
 
@@ -279,10 +289,7 @@ def _taylor(arguments) -> int:
 def _table1(arguments) -> int:
     from .problems import campaign
 
-    tests = [int(t) for t in arguments.tests.split(",")] if arguments.tests else list(range(1, 13))
-    bad = [t for t in tests if not 1 <= t <= 12]
-    if bad:
-        raise SystemExit(f"--tests takes test numbers 1-12, got {bad}")
+    tests = arguments.tests if arguments.tests is not None else list(range(1, 13))
     summary = campaign.table1(tests=tests, scheduler=arguments.scheduler, output=arguments.output,
                               progress=not arguments.quiet, formulation=arguments.formulation,
                               sweep_options=_sweep_options(arguments))
@@ -299,14 +306,48 @@ def _study(arguments) -> int:
     from .problems import campaign
 
     output = arguments.output or f"output/study-{arguments.kind}"
-    values = None
-    if arguments.values:
-        kind = int if arguments.kind == "particles" else float
-        values = [kind(v) for v in arguments.values.split(",")]
+    values = None if arguments.values is None else _study_values(arguments.kind, arguments.values)
     rows = campaign.study(arguments.kind, scheduler=arguments.scheduler, output=output, progress=not arguments.quiet,
                           values=values, sweep_options=_sweep_options(arguments))
     print((Path(output) / "study.md").read_text())
     return 1 if any(row["status"] != "finished" for row in rows) else 0
+
+
+def _test_numbers(text: str) -> list[int]:
+    """--tests: comma-separated House-Lewis test numbers 1-12."""
+    try:
+        tests = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated test numbers 1-12, got {text!r}") from None
+    bad = [test for test in tests if not 1 <= test <= 12]
+    if bad:
+        raise argparse.ArgumentTypeError(f"test numbers are 1-12, got {', '.join(map(str, bad))}")
+    if len(set(tests)) != len(tests):
+        raise argparse.ArgumentTypeError(f"a test is named twice in {text!r}")
+    return tests
+
+
+#: What each study's --values may be: (type, test, what is allowed).
+_STUDY_VALUES = {
+    "particles": (int, lambda v: v >= 3, "whole numbers of radial particles, at least 3"),
+    "smoothing-length": (float, lambda v: 0.5 < v <= 5.0, "smoothing ratios h / spacing in (0.5, 5]"),
+    "hourglass": (float, lambda v: 0.0 <= v <= 10.0, "hourglass coefficients in [0, 10]"),
+    "a-cs": (float, lambda v: 0.0 < v <= 0.5, "smoothing coefficients in (0, 0.5]"),
+}
+
+
+def _study_values(kind: str, text: str) -> list:
+    convert, allowed, what = _STUDY_VALUES[kind]
+    try:
+        values = [convert(part) for part in text.split(",")]
+    except ValueError:
+        raise ConfigurationError(f"--values of the {kind} study are {what}, comma-separated; got {text!r}") from None
+    bad = [value for value in values if not (np.isfinite(value) and allowed(value))]
+    if bad:
+        raise ConfigurationError(f"--values of the {kind} study are {what}; got {', '.join(map(str, bad))}")
+    if len(set(values)) != len(values):
+        raise ConfigurationError(f"--values names a value twice: {text!r}")
+    return values
 
 
 def _sweep_options(arguments) -> dict:
@@ -381,10 +422,10 @@ def build_parser() -> argparse.ArgumentParser:
                              "with conservative smoothing")
     taylor.add_argument("--radial-particles", type=int, default=20, metavar="N")
     taylor.add_argument("--smoothing-ratio", type=float, default=1.5, metavar="X", help="h / spacing")
-    taylor.add_argument("--hourglass", type=float, default=0.1, metavar="C",
-                        help="hourglass-viscosity coefficient of the variational formulation (0 = off)")
-    taylor.add_argument("--a-cs", type=float, default=0.3, metavar="A",
-                        help="conservative smoothing coefficient of the updated formulation")
+    taylor.add_argument("--hourglass", type=float, default=None, metavar="C",
+                        help="hourglass-viscosity coefficient of the variational formulation (default 0.1; 0 = off)")
+    taylor.add_argument("--a-cs", type=float, default=None, metavar="A",
+                        help="conservative smoothing coefficient of the updated formulation (default 0.3)")
     taylor.add_argument("--cfl", type=float, default=0.2, metavar="C", help="Courant number (eq. 3.22)")
     taylor.add_argument("--basis", choices=_registered("basis"), default="msph")
     taylor.add_argument("--kernel", choices=_registered("kernel"), default="revised_gaussian")
@@ -395,7 +436,8 @@ def build_parser() -> argparse.ArgumentParser:
     taylor.add_argument("--quiet", action="store_true", help="no progress bar")
     taylor.set_defaults(run=_taylor)
     table1 = commands.add_parser("table1", help="the twelve House-Lewis tests with Table 1's settings, on dask")
-    table1.add_argument("--tests", default=None, metavar="1,2,...", help="comma-separated test numbers (default all)")
+    table1.add_argument("--tests", type=_test_numbers, default=None, metavar="1,2,...",
+                        help="comma-separated test numbers (default all)")
     table1.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing dask scheduler")
     table1.add_argument("--output", default="output/table1", metavar="DIR")
     table1.add_argument("--formulation", choices=("variational", "updated"), default="variational",

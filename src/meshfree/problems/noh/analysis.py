@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ...accounts import accounts
 from ...simulation import Simulation
 from .scene import POST_SHOCK, ERROR_WINDOW
 
@@ -98,6 +99,7 @@ def analyse(simulation: Simulation, wall_seconds: float) -> dict:
         "total_energy_start": energy_start,
         "total_energy_end": energy_end,
         "total_energy_relative_change": (energy_end - energy_start) / energy_start,
+        **accounts(simulation),
     }
     for name in ("density", "pressure", "radial_velocity", "specific_energy"):
         summary[f"l1_{name}"] = l1_error(computed["radius"], computed[name], exact[name])

@@ -62,6 +62,7 @@ def text_report(summary: dict) -> str:
     """What `meshfree noh` prints: the run, the shock and plateau against the exact solution,
     the L1 errors, the energy and mass accounts."""
     names = ("density", "pressure", "radial_velocity", "specific_energy")
+    warnings = [f"  warning: {warning}" for warning in summary.get("warnings", [])]
     return "\n".join([
         f"Noh, {summary['basis']}, {summary['particles']} particles, t = {summary['time']:.3g}, "
         f"{summary['steps']} steps, {summary['wall_seconds']:.1f} s",
@@ -71,4 +72,7 @@ def text_report(summary: dict) -> str:
         f"  total energy {summary['total_energy_start']:.6f} -> {summary['total_energy_end']:.6f} "
         f"({100 * summary['total_energy_relative_change']:+.3f} %); mass {summary['mass_start']:.12f} -> "
         f"{summary['mass_end']:.12f}",
+        *([f"  energy account error {100 * summary['energy_error']:+.3f} % (every term: summary.json)"]
+          if "energy_error" in summary else []),
+        *warnings,
     ])

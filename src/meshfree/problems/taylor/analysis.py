@@ -12,6 +12,7 @@ import time as clock
 
 import numpy as np
 
+from ...accounts import accounts
 from ...callbacks import AllOf, History, KineticEnergyBelow, PlasticWorkSettled, Snapshots
 from ...formulations import VariationalSolid
 from .scene import build, house_lewis
@@ -183,7 +184,7 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
     else:
         stop_reason = stop.reason
     at_stop = measures(simulation, identity)
-    energy = simulation.energy_account()
+    account = accounts(simulation)
     steps, stop_time = state.step, state.time
     summary = {
         "test": test,
@@ -201,8 +202,7 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
         "particle_steps_per_second": state.particle_count * (steps - first_step) / wall,
         "restarted_from_step": None if restart is None else restart.step,
         **at_stop,
-        "energy": energy,
-        "energy_error": energy["error"],
+        **account,
     }
     if drift_time > 0.0 and end_time is None:
         simulation.run(stop_time + drift_time, progress=False, callbacks=[impulse, history])

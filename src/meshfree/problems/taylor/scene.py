@@ -118,6 +118,10 @@ def build(
     if missing:
         raise ValueError(f"a Taylor rod needs a solid material with {sorted(missing)}; {material.name} has "
                          f"internal fields {sorted(material.internal_fields) or 'none'}")
+    melt = getattr(material, "melt_temperature", None)
+    if rod.temperature is not None and melt is not None and not rod.temperature < melt:
+        raise ValueError(f"the rod's temperature {rod.temperature!r} K is not below the melting temperature {melt!r} K "
+                         f"of {material.name}: it would have no strength")
     if not (np.isfinite(smoothing_ratio) and smoothing_ratio > 0.0):
         raise ValueError(f"smoothing_ratio (h / spacing) must be positive, got {smoothing_ratio!r}")
     builder = plugins.lookup("basis", basis)
