@@ -172,7 +172,10 @@ def test_the_console_shows_no_traceback(tmp_path):
 # --------------------------------------------------------------------------- the Python API
 def _api_cases():
     from meshfree import checkpoints
+    from meshfree.balance import BalanceLaws
     from meshfree.basis import MSPH
+    from meshfree.boundaries import PenaltyAnvil, RigidAnvil
+    from meshfree.smoothers import ConservativeSmoothing
     from meshfree.callbacks import History, KineticEnergyBelow
     from meshfree.eos import IdealGasEOS, LinearBulk
     from meshfree.geometry import Planar
@@ -193,6 +196,13 @@ def _api_cases():
     def checkpoints_nowhere():
         noh.build(particles=100).run(0.01, checkpoint_every=0.001)
 
+    def anvil_beyond_the_geometry():
+        n = 4
+        Simulation(initial={"position": np.linspace(0.0, 1.0, n)[:, None], "velocity": np.zeros((n, 1)),
+                            "mass": 1.0, "density": 1.0, "smoothing_length": 0.5, "specific_energy": 1.0},
+                   geometry=Planar(dimension=1), basis=MSPH(kernel=RevisedGaussian()),
+                   material=IdealGas(eos=IdealGasEOS(gamma=1.4)), boundaries=(RigidAnvil(axis=1),))
+
     def wrong_shape():
         ParticleState.allocate({"density"}, particle_count=3, dim=2).fill({"density": np.ones(4)})
 
@@ -210,6 +220,18 @@ def _api_cases():
         ("api-history-every", lambda: History(None, {}, every=0), ValueError, "every must be a positive number of steps"),
         ("api-fraction", lambda: KineticEnergyBelow(fraction=2.0), ValueError, "fraction must be in (0, 1), got 2.0"),
         ("api-formulation", lambda: taylor.build(formulation="total"), ValueError, "formulation must be one of"),
+        ("api-anvil-axis", lambda: PenaltyAnvil(axis=3), ValueError, "PenaltyAnvil.axis is the index of the coordinate "
+         "normal to the plane, 0, 1 or 2; got 3"),
+        ("api-anvil-position", lambda: RigidAnvil(position=float("nan")), ValueError,
+         "RigidAnvil.position must be a finite coordinate [m], got nan"),
+        ("api-anvil-beyond-geometry", anvil_beyond_the_geometry, ConfigurationError,
+         "boundary 0 (RigidAnvil) acts along axis 1, but Planar geometry has only axes 0-0"),
+        ("api-smoothed-tensor", lambda: ConservativeSmoothing(coefficient=0.3, fields=("deviatoric_stress",)), ValueError,
+         "ConservativeSmoothing smooths scalar and vector fields; 'deviatoric_stress' is a tensor"),
+        ("api-smoothed-unknown", lambda: ConservativeSmoothing(coefficient=0.3, fields=("densty",)), ValueError,
+         "'densty' is not a registered field"),
+        ("api-flag-not-boolean", lambda: BalanceLaws(energy="yes"), TypeError,
+         "BalanceLaws.energy must be True or False, got 'yes'"),
         ("api-checkpoint-memory", lambda: checkpoints.write(".", fields={}, time=0.0, step=0, memory={"f": print},
                                                             scene={}), TypeError, "memory.f is a builtin_function"),
     ]

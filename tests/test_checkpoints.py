@@ -159,3 +159,27 @@ def test_restart_with_other_options_is_refused_with_exit_status_2(tmp_path):
     result = subprocess.run(other + ["--restart", str(output)], capture_output=True, text=True)
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "particles: checkpoint 200, now 400" in result.stderr
+
+
+@pytest.mark.parametrize("damage", ["truncated", "flipped"])
+def test_a_restart_skips_a_damaged_newest_checkpoint_says_so_and_still_ends_as_the_uninterrupted_run(tmp_path, damage):
+    base = [sys.executable, "-m", "meshfree.cli", "noh", "--quiet", "--particles", "200", "--end-time", "0.06"]
+    output, alone = tmp_path / "run", tmp_path / "alone"
+    subprocess.run(base + ["--checkpoint-every", "0.01", "--output", str(output)], check=True, capture_output=True)
+    subprocess.run(base + ["--output", str(alone)], check=True, capture_output=True)
+    files = checkpoints.checkpoint_files(output / "checkpoints")
+    newest = files[-1]
+    data = bytearray(newest.read_bytes())
+    if damage == "truncated":
+        data = data[: len(data) // 3]
+    else:
+        density = checkpoints.read(newest).fields["density"].tobytes()
+        data[data.find(density) + 100] ^= 0x01
+    newest.write_bytes(bytes(data))
+    (output / "profile.csv").unlink()
+    result = subprocess.run(base + ["--restart", str(output)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    reason = "cannot be read" if damage == "truncated" else "fails its checksum"
+    assert f"skipping a corrupt checkpoint: {newest}" in result.stderr and reason in result.stderr
+    assert f"continuing from {files[-2].name}" in result.stderr
+    assert filecmp.cmp(output / "profile.csv", alone / "profile.csv", shallow=False)

@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 from attrs import field, frozen, validators
 
+from .components import boolean
 from .dissipation import ArtificialHeatConduction, ArtificialViscosity
 from .geometry import Geometry
 from .materials import Kinematics
@@ -47,7 +48,7 @@ class BalanceLaws:
     docstring) is a separate component.
     """
 
-    energy: bool = True
+    energy: bool = field(default=True, validator=boolean)
     artificial_viscosity: ArtificialViscosity | None = field(
         default=None, validator=validators.optional(validators.instance_of(ArtificialViscosity))
     )

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 from attrs import field, frozen, validators
 
-from .components import Component
+from .components import Component, boolean
 
 __all__ = ["Boundary", "SymmetryAxis", "TractionFree", "RigidAnvil", "PenaltyAnvil", "surface_normals"]
 
@@ -62,7 +62,7 @@ class SymmetryAxis(Boundary):
     default.
     """
 
-    mirror: bool = False
+    mirror: bool = field(default=False, validator=boolean)
 
     @property
     def reads(self):
@@ -143,6 +143,17 @@ class TractionFree(Boundary):
         stress[surface, :dim, :dim] = projector @ block @ projector
 
 
+def _plane_axis(instance, attribute, value):
+    if not (isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 2):
+        raise ValueError(f"{type(instance).__name__}.axis is the index of the coordinate normal to the plane, "
+                         f"0, 1 or 2; got {value!r}")
+
+
+def _finite(instance, attribute, value):
+    if not np.isfinite(value):
+        raise ValueError(f"{type(instance).__name__}.{attribute.name} must be a finite coordinate [m], got {value!r}")
+
+
 @frozen(kw_only=True)
 class RigidAnvil(Boundary):
     """A rigid, smooth, immovable plane ``x_axis = position`` below the body
@@ -155,8 +166,8 @@ class RigidAnvil(Boundary):
     ``in_contact`` (1 or 0 per particle) records the state.
     """
 
-    axis: int = 1
-    position: float = 0.0
+    axis: int = field(default=1, validator=_plane_axis)
+    position: float = field(default=0.0, converter=float, validator=_finite)
     provides = frozenset({"in_contact"})
 
     @property
@@ -208,8 +219,8 @@ class PenaltyAnvil(Boundary):
     a spacing for steel at 3 GPa). ``in_contact`` records where the penetration is positive.
     """
 
-    axis: int = 1
-    position: float = 0.0
+    axis: int = field(default=1, validator=_plane_axis)
+    position: float = field(default=0.0, converter=float, validator=_finite)
     stiffness: float = field(default=4.0, converter=float, validator=[validators.gt(0.0), validators.le(25.0)])
     provides = frozenset({"in_contact", "contact_stiffness"})
 

@@ -7,7 +7,13 @@ import abc
 
 from attrs import frozen
 
-__all__ = ["Component"]
+__all__ = ["Component", "boolean"]
+
+
+def boolean(instance, attribute, value) -> None:
+    """An attrs validator: the parameter is True or False (not 1, "yes" or None)."""
+    if not isinstance(value, bool):
+        raise TypeError(f"{type(instance).__name__}.{attribute.name} must be True or False, got {value!r}")
 
 
 @frozen(kw_only=True)

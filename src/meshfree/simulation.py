@@ -92,7 +92,7 @@ class Simulation:
     boundaries: tuple = field(default=(), converter=tuple, validator=_tuple_of(Boundary))
     smoother: Smoother | None = field(default=None, validator=validators.optional(validators.instance_of(Smoother)))
     integrator: Integrator = field(factory=CentralDifference, validator=validators.instance_of(Integrator))
-    time_step: CourantTimeStep = field(factory=CourantTimeStep)
+    time_step: CourantTimeStep = field(factory=CourantTimeStep, validator=validators.instance_of(CourantTimeStep))
     failure_directory: Path = field(default=Path("."), converter=Path)
     #: The run is declared unstable when dt falls below this fraction of the first step's dt.
     minimum_dt_ratio: float = field(default=1e-6, converter=float, validator=[validators.gt(0.0), validators.lt(1.0)])
@@ -154,6 +154,11 @@ class Simulation:
         dim = self.geometry.dim
         if positions.ndim != 2 or positions.shape[1] != dim:
             problems.append(f"{self.geometry.name} geometry is {dim}-D but initial positions have shape {positions.shape}")
+        for index, boundary in enumerate(self.boundaries):
+            axis = getattr(boundary, "axis", None)
+            if isinstance(axis, int) and axis >= dim:
+                problems.append(f"boundary {index} ({type(boundary).__name__}) acts along axis {axis}, but "
+                                f"{self.geometry.name} geometry has only axes 0-{dim - 1}")
         kernel = self.basis.kernel
         if dim not in kernel.dimensions:
             problems.append(f"kernel {kernel.name} is valid in dimensions {kernel.dimensions}, but {self.geometry.name} is {dim}-D")

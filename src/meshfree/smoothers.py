@@ -7,7 +7,8 @@ import abc
 import numpy as np
 from attrs import field, frozen
 
-from .components import Component
+from .components import Component, boolean
+from .particles import FIELD_KINDS
 
 
 __all__ = ["Smoother", "ConservativeSmoothing"]
@@ -48,12 +49,16 @@ class ConservativeSmoothing(Smoother):
 
     coefficient: float = field(converter=float, validator=_coefficient_range)  # a_cs [-]
     fields: tuple[str, ...] = field(default=("density", "velocity"), converter=tuple)
-    conserve_energy: bool = field(default=False)
+    conserve_energy: bool = field(default=False, validator=boolean)
 
     @fields.validator
     def _non_empty(self, attribute, value):
         if not value:
             raise ValueError("ConservativeSmoothing needs at least one field to smooth")
+        for name in value:
+            if FIELD_KINDS.get(name) not in ("scalar", "vector"):
+                raise ValueError(f"ConservativeSmoothing smooths scalar and vector fields; {name!r} is "
+                                 f"{'not a registered field' if name not in FIELD_KINDS else 'a ' + str(FIELD_KINDS[name])}")
 
     @conserve_energy.validator
     def _needs_velocity(self, attribute, value):
