@@ -339,11 +339,11 @@ def flow_stress_johnson_cook(material, plastic_strain, strain_rate, temperature)
 
 # ---------------------------------------------------------------------- compiled loops
 @numba.njit(cache=True)
-def _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate):
-    """`_jaumann_trial_stress` of one particle whose velocity gradient and stress have no
-    out-of-plane shear (planar and axisymmetric motion): the spin is a rotation in the
-    (0, 1) plane, A_01 = -A_10 = a, and Q = I + 2 (A + A A) / (1 + a**2) in that plane."""
-    L00, L01, L10, L11, L22 = gradient[p, 0, 0], gradient[p, 0, 1], gradient[p, 1, 0], gradient[p, 1, 1], gradient[p, 2, 2]
+def _in_plane_trial(L00, L01, L10, L11, L22, s00, s01, s10, s11, s22, shear_modulus, dt):
+    """The trial deviatoric stress of `_jaumann_trial_stress` for a velocity gradient and a
+    stress with no out-of-plane shear: the spin is a rotation in the (0, 1) plane,
+    A_01 = -A_10 = a, and Q = I + 2 (A + A A) / (1 + a**2) in that plane. Returns its five
+    non-zero components, its von Mises equivalent and the effective strain rate."""
     volumetric = (L00 + L11 + L22) / 3.0
     d00, d11, d22 = L00 - volumetric, L11 - volumetric, L22 - volumetric
     d01 = 0.5 * (L01 + L10)
@@ -352,7 +352,6 @@ def _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equiva
     q00 = 1.0 - factor * a * a
     q01 = factor * a
     # Q = [[q00, q01], [-q01, q00]]; S* = Q S Q^T + 2 mu dt dev(D) in the plane.
-    s00, s01, s10, s11 = stress[p, 0, 0], stress[p, 0, 1], stress[p, 1, 0], stress[p, 1, 1]
     qs00 = q00 * s00 + q01 * s10
     qs01 = q00 * s01 + q01 * s11
     qs10 = -q01 * s00 + q00 * s10
@@ -362,19 +361,27 @@ def _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equiva
     t01 = -qs00 * q01 + qs01 * q00 + scale * d01
     t10 = qs10 * q00 + qs11 * q01 + scale * d01
     t11 = -qs10 * q01 + qs11 * q00 + scale * d11
-    t22 = stress[p, 2, 2] + scale * d22
+    t22 = s22 + scale * d22
     trace = (t00 + t11 + t22) / 3.0
     t00 -= trace
     t11 -= trace
     t22 -= trace
+    s2 = t00 * t00 + t01 * t01 + t10 * t10 + t11 * t11 + t22 * t22
+    d2 = d00 * d00 + 2.0 * d01 * d01 + d11 * d11 + d22 * d22
+    return t00, t01, t10, t11, t22, np.sqrt(1.5 * s2), np.sqrt(2.0 / 3.0 * d2)
+
+
+@numba.njit(cache=True)
+def _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate):
+    """`_jaumann_trial_stress` of one particle whose velocity gradient and stress have no
+    out-of-plane shear (planar and axisymmetric motion), by `_in_plane_trial`."""
+    t00, t01, t10, t11, t22, equivalent[p], rate[p] = _in_plane_trial(
+        gradient[p, 0, 0], gradient[p, 0, 1], gradient[p, 1, 0], gradient[p, 1, 1], gradient[p, 2, 2],
+        stress[p, 0, 0], stress[p, 0, 1], stress[p, 1, 0], stress[p, 1, 1], stress[p, 2, 2], shear_modulus, dt)
     for i in range(3):
         for j in range(3):
             trial[p, i, j] = 0.0
     trial[p, 0, 0], trial[p, 0, 1], trial[p, 1, 0], trial[p, 1, 1], trial[p, 2, 2] = t00, t01, t10, t11, t22
-    s2 = t00 * t00 + t01 * t01 + t10 * t10 + t11 * t11 + t22 * t22
-    d2 = d00 * d00 + 2.0 * d01 * d01 + d11 * d11 + d22 * d22
-    equivalent[p] = np.sqrt(1.5 * s2)
-    rate[p] = np.sqrt(2.0 / 3.0 * d2)
 
 
 @numba.njit(cache=True)
@@ -430,9 +437,68 @@ def _general_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equival
 
 
 @numba.njit(cache=True)
+def _in_plane(p, gradient, stress):
+    """Whether particle p's velocity gradient and stress have no out-of-plane shear."""
+    return (gradient[p, 0, 2] == 0.0 and gradient[p, 2, 0] == 0.0 and gradient[p, 1, 2] == 0.0
+            and gradient[p, 2, 1] == 0.0 and stress[p, 0, 2] == 0.0 and stress[p, 1, 2] == 0.0
+            and stress[p, 2, 0] == 0.0 and stress[p, 2, 1] == 0.0)
+
+
+@numba.njit(cache=True)
+def _in_plane_power_and_energy(s00, s01, s10, s11, s22, L00, L01, L10, L11, L22):
+    """S:D and S:S of an in-plane stress, term by term in the order `_return_of` sums its
+    nine (the four it adds besides are exact zeros)."""
+    power = s00 * 0.5 * (L00 + L00)
+    power += s01 * 0.5 * (L01 + L10)
+    power += s10 * 0.5 * (L10 + L01)
+    power += s11 * 0.5 * (L11 + L11)
+    power += s22 * 0.5 * (L22 + L22)
+    energy = s00 * s00
+    energy += s01 * s01
+    energy += s10 * s10
+    energy += s11 * s11
+    energy += s22 * s22
+    return power, energy
+
+
+@numba.njit(cache=True)
+def _in_plane_johnson_cook(p, gradient, density, shear_modulus, dt, A, B, n_exponent, C, reference_rate, m,
+                           room_temperature, melt_temperature, heating, stress, plastic_strain, plastic_work,
+                           temperature):
+    """`_in_plane_trial_stress`, the flow stress and `_return_of` of one in-plane particle of a
+    `JohnsonCook` solid, on its five non-zero components held in registers. Every operation
+    is that of the general path, in the same order (the terms it leaves out are exact zeros),
+    so the result is the same to the bit."""
+    L00, L01, L10, L11, L22 = gradient[p, 0, 0], gradient[p, 0, 1], gradient[p, 1, 0], gradient[p, 1, 1], gradient[p, 2, 2]
+    s00, s01, s10, s11, s22 = stress[p, 0, 0], stress[p, 0, 1], stress[p, 1, 0], stress[p, 1, 1], stress[p, 2, 2]
+    t00, t01, t10, t11, t22, equivalent, rate = _in_plane_trial(L00, L01, L10, L11, L22, s00, s01, s10, s11, s22,
+                                                                shear_modulus, dt)
+    homologous = min(max((temperature[p] - room_temperature) / (melt_temperature - room_temperature), 0.0), 1.0)
+    if m >= 1.0 and equivalent <= A * (1.0 - homologous):  # see `_johnson_cook_update`
+        yield_stress = A * (1.0 - homologous)
+    else:
+        yield_stress = _johnson_cook_of(plastic_strain[p], rate, temperature[p], A, B, n_exponent, C, reference_rate,
+                                        m, room_temperature, melt_temperature)
+    power_before, energy_before = _in_plane_power_and_energy(s00, s01, s10, s11, s22, L00, L01, L10, L11, L22)
+    plastic = equivalent > yield_stress
+    ratio = yield_stress / equivalent if plastic else 1.0
+    v00, v01, v10, v11, v22 = ratio * t00, ratio * t01, ratio * t10, ratio * t11, ratio * t22
+    for i in range(3):
+        for j in range(3):
+            stress[p, i, j] = 0.0
+    stress[p, 0, 0], stress[p, 0, 1], stress[p, 1, 0], stress[p, 1, 1], stress[p, 2, 2] = v00, v01, v10, v11, v22
+    power_after, energy_after = _in_plane_power_and_energy(v00, v01, v10, v11, v22, L00, L01, L10, L11, L22)
+    if plastic:
+        plastic_strain[p] += (equivalent - yield_stress) / (3.0 * shear_modulus)
+        work = (0.5 * (power_before + power_after) * dt
+                - (energy_after - energy_before) / (4.0 * shear_modulus)) / density[p]
+        plastic_work[p] += work
+        temperature[p] += heating * work
+
+
+@numba.njit(cache=True)
 def _trial_stress_of(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate):
-    if (gradient[p, 0, 2] == 0.0 and gradient[p, 2, 0] == 0.0 and gradient[p, 1, 2] == 0.0
-            and gradient[p, 2, 1] == 0.0 and stress[p, 0, 2] == 0.0 and stress[p, 1, 2] == 0.0):
+    if _in_plane(p, gradient, stress):
         _in_plane_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
     else:
         _general_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
@@ -522,6 +588,11 @@ def _johnson_cook_update(gradient, density, bulk_modulus, reference_density, lon
     for p in numba.prange(density.size):
         pressure[p] = bulk_modulus * (density[p] / reference_density - 1.0)
         sound_speed[p] = np.sqrt(longitudinal_modulus / density[p])
+        if _in_plane(p, gradient, stress):
+            _in_plane_johnson_cook(p, gradient, density, shear_modulus, dt, A, B, n_exponent, C, reference_rate, m,
+                                   room_temperature, melt_temperature, heating, stress, plastic_strain, plastic_work,
+                                   temperature)
+            continue
         _trial_stress_of(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
         # sigma_Y >= A (1 - T*) when m >= 1 (each factor of eq. 3.7 is at least its clamp and
         # T*^m <= T*): a trial stress below that is elastic whatever sigma_Y is, and the

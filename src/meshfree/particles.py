@@ -70,9 +70,11 @@ def field_shape(name: str, particle_count: int, dim: int) -> tuple[int, ...]:
     return (particle_count, int(kind))
 
 
-@define(kw_only=True)
+@define(kw_only=True, slots=False)
 class ParticleState:
-    """The arrays of one particle set at one time. Fields are attributes: ``state.density``."""
+    """The arrays of one particle set at one time. Fields are attributes: ``state.density``
+    (kept in the instance's ``__dict__``, so that reading one in a step costs a dictionary
+    lookup; a field whose name is taken by the class is reached through ``arrays``)."""
 
     arrays: dict[str, np.ndarray]
     dim: int
@@ -96,6 +98,10 @@ class ParticleState:
             arrays[name] = storage[start:start + size].reshape(shape)
             start += size
         return cls(arrays=arrays, dim=dim, storage=storage, **clock)
+
+    def __attrs_post_init__(self):
+        reserved = set(dir(type(self))) | {"arrays", "dim", "time", "step", "storage"}
+        self.__dict__.update({name: values for name, values in self.arrays.items() if name not in reserved})
 
     @property
     def particle_count(self) -> int:

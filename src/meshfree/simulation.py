@@ -214,10 +214,17 @@ class Simulation:
                 terms[name] = terms.get(name, 0.0) + value
         return terms
 
-    def _first_problem(self, state, flat=None):
-        """The first non-finite or non-physical value, or None."""
-        flat = _flat_views(state) if flat is None else flat
-        if not _all_finite(flat):
+    def _first_problem(self, state, flat=None, spare=None):
+        """The first non-finite or non-physical value, or None. With ``spare`` (a `copy` of
+        the state) the state is copied into it in the same pass as the finiteness check."""
+        if spare is not None and state.storage is not None and spare.storage is not None:
+            finite = _copy_checking_finite(state.storage, spare.storage)
+            spare.time, spare.step = state.time, state.step
+        else:
+            finite = _all_finite(_flat_views(state) if flat is None else flat)
+            if spare is not None:
+                state.copy_to(spare)
+        if not finite:
             found = self._non_finite(state)
             if found is not None:
                 return found
@@ -282,7 +289,9 @@ class Simulation:
                 raise ValueError(f"keep_checkpoints must be a positive number, got {keep_checkpoints!r}")
             next_checkpoint = (math.floor(state.time / checkpoint_every) + 1) * checkpoint_every
         bar = _progress_bar(progress, state.time, end_time)
-        last_good = state.copy()
+        # Two copies: each step is copied into the spare one while it is checked, and the two
+        # change roles when the step is good; the last good state is never overwritten.
+        last_good, spare = state.copy(), state.copy()
         fields = _flat_views(state)  # made once: the health check runs over them
         taken = 0
         try:
@@ -296,7 +305,7 @@ class Simulation:
                         raise _CollapsedTimeStep(stable_dt)
                     self.integrator.step(state, workspace, dt)
                     workspace.after_step(state)
-                    problem = self._first_problem(state, fields)
+                    problem = self._first_problem(state, fields, spare)
                 except IllConditionedMomentMatrix as error:
                     problem = (int(error.particles[0]), "moment matrix", str(error).splitlines()[1].strip())
                 except NonFiniteField as error:
@@ -309,7 +318,7 @@ class Simulation:
                 if problem is not None:
                     saved = last_good.save(self.failure_directory / "last_good_state.npz")
                     raise SimulationUnstable(state.step, state.time, *problem, saved)
-                state.copy_to(last_good)
+                last_good, spare = spare, last_good
                 taken += 1
                 for callback in callbacks:
                     callback(self)
@@ -399,6 +408,23 @@ def _all_finite(arrays):
     for values in arrays:
         for k in range(values.size):
             total += values[k] * 0.0
+    return total == 0.0
+
+
+@numba.njit(cache=True, parallel=True, fastmath={"reassoc"})
+def _copy_checking_finite(source, target):
+    """target[:] = source, and whether every value is finite (`_all_finite`), in one
+    parallel pass over the block."""
+    n = source.size
+    chunks = 64
+    total = 0.0
+    for chunk in numba.prange(chunks):
+        partial = 0.0
+        for k in range(chunk * n // chunks, (chunk + 1) * n // chunks):
+            value = source[k]
+            target[k] = value
+            partial += value * 0.0
+        total += partial
     return total == 0.0
 
 

@@ -137,16 +137,16 @@ class SolidWorkspace(Workspace):
     offsets: np.ndarray
     mirror_start: np.ndarray  # (n,): where the mirror-image pairs of each row begin
     neighbour: np.ndarray  # (pairs,) uint32: the real particle k of each pair (a mirror's source)
-    gradient_weights: np.ndarray  # (pairs, d): G_ik of the reference basis
-    hourglass_pairs: np.ndarray  # (pairs, 3): w_ik, w_ik X_ik; w_ik = kernel weight / |X_ik|^2, normalised
+    # (pairs, 5) per pair: G_ik of the reference basis (d = 2 columns), then w_ik and w_ik X_ik
+    # (w_ik = kernel weight / |X_ik|^2, normalised); one record, so that a pair is one read.
+    pair_record: np.ndarray
     hourglass_reference_moment: np.ndarray  # (n, d, d): sum_k w_ik X_ik (x) X_ik
     hourglass_reference_sum: np.ndarray  # (n, d): sum_k w_ik X_ik
     # The same pairs ordered by neighbour (the transpose), for the force gather.
     transpose_offsets: np.ndarray
     transpose_mirror_start: np.ndarray
     transpose_owner: np.ndarray  # uint32: the owner i of each pair
-    transpose_gradient_weights: np.ndarray
-    transpose_hourglass_weights: np.ndarray
+    transpose_pair_record: np.ndarray  # (pairs, 3): G_ik, w_ik of each transposed pair
     # Per-step results (buffers).
     deformation_gradient: np.ndarray
     inverse_deformation: np.ndarray
@@ -219,13 +219,11 @@ class SolidWorkspace(Workspace):
             reference_position=state.position.copy(), reference_volume=state.mass / state.density,
             reference_density=state.density.copy(), reference_smoothing_length=state.smoothing_length.copy(),
             offsets=offsets, mirror_start=mirror_start.astype(np.int64), neighbour=real.astype(np.uint32),
-            gradient_weights=gradient_weights,
-            hourglass_pairs=np.ascontiguousarray(np.column_stack([hourglass_weights, weighted_separation])),
+            pair_record=np.ascontiguousarray(np.column_stack([gradient_weights, hourglass_weights, weighted_separation])),
             hourglass_reference_moment=reference_moment, hourglass_reference_sum=reference_sum,
             transpose_offsets=transpose_offsets, transpose_mirror_start=transpose_mirror_start.astype(np.int64),
             transpose_owner=owners[order].astype(np.uint32),
-            transpose_gradient_weights=np.ascontiguousarray(gradient_weights[order]),
-            transpose_hourglass_weights=np.ascontiguousarray(hourglass_weights[order]),
+            transpose_pair_record=np.ascontiguousarray(np.column_stack([gradient_weights, hourglass_weights])[order]),
             deformation_gradient=np.zeros((n, dim, dim)), inverse_deformation=np.zeros((n, dim, dim)),
             deformation_rate=np.zeros((n, dim, dim)), hoop_stretch=np.ones(n), volume_ratio=np.ones(n),
             velocity_gradient=np.zeros((n, 3, 3)), divergence=np.zeros(n),
@@ -257,8 +255,8 @@ class SolidWorkspace(Workspace):
         now be, which sets the stable time step); the raw hourglass errors."""
         _pack_motion(state.position, state.velocity, self.motion)
         self.folded_count = _kinematics(
-            self.motion, self.offsets, self.mirror_start, self.neighbour, self.gradient_weights,
-            self.hourglass_pairs, self.hourglass_reference_moment, self.hourglass_reference_sum,
+            self.motion, self.offsets, self.mirror_start, self.neighbour, self.pair_record,
+            self.hourglass_reference_moment, self.hourglass_reference_sum,
             self.formulation.hourglass is not None, self.reference_position, self.on_axis,
             self.axisymmetric, self.reference_smoothing_length, self.reference_density,
             self.deformation_gradient, self.inverse_deformation, self.deformation_rate, self.hoop_stretch,
@@ -293,8 +291,7 @@ class SolidWorkspace(Workspace):
         )
         _gather_forces(
             state.velocity, self.reference_position, self.transpose_offsets, self.transpose_mirror_start,
-            self.transpose_owner,
-            self.transpose_gradient_weights, self.transpose_hourglass_weights, self.owner_record,
+            self.transpose_owner, self.transpose_pair_record, self.owner_record,
             self.hoop_force, self.hourglass_sum, self.hourglass_scale, hourglass,
             state.mass, self.on_axis, self.axisymmetric, out,
         )
@@ -316,8 +313,17 @@ class SolidWorkspace(Workspace):
 
 
 # ---------------------------------------------------------------------- compiled loops
+@numba.njit(cache=True)
+def _row_part(offsets, mirror_start, row, part):
+    """(start, stop, sign) of a row's direct pairs (part 0, sign 1) or of its mirror-image
+    pairs (part 1, sign -1 on the R components)."""
+    if part == 0:
+        return offsets[row], mirror_start[row], 1.0
+    return mirror_start[row], offsets[row + 1], -1.0
+
+
 @numba.njit(cache=True, parallel=True, fastmath={"contract"})
-def _kinematics(motion, offsets, mirror_start, neighbour, weights, hourglass_pairs, reference_moment, reference_sum,
+def _kinematics(motion, offsets, mirror_start, neighbour, pair_record, reference_moment, reference_sum,
                 hourglass, reference_position, on_axis, axisymmetric, h0, rho0, F_out, Finv_out, Fdot_out, hoop_out,
                 J_out, L_out, divergence_out, h_out, density_out, moment_out, sum_out, power_out, folded):
     """Per particle, in 2-D: F, F^-1, Fdot, the hoop stretch, J, the physical velocity
@@ -327,7 +333,8 @@ def _kinematics(motion, offsets, mirror_start, neighbour, weights, hourglass_pai
     Fdot M - A, Fdot S - B and Fdot:(Fdot M) - 2 Fdot:A + C with the reference sums
     M = sum w X (x) X, S = sum w X and the sums A = sum w v (x) X, B = sum w v,
     C = sum w |v|^2 taken in the same pass as F. The pairs of a row from ``mirror_start`` on
-    are mirror images, (R, Z) -> (-R, Z). Returns how many particles have det F <= 0."""
+    are mirror images, (R, Z) -> (-R, Z): the row is walked in its two parts, each with its
+    sign. Returns how many particles have det F <= 0."""
     n = motion.shape[0]
     count = 0
     for i in numba.prange(n):
@@ -337,32 +344,32 @@ def _kinematics(motion, offsets, mirror_start, neighbour, weights, hourglass_pai
         b0 = b1 = 0.0
         c_sum = 0.0
         xi0, xi1, vi0, vi1 = motion[i, 0], motion[i, 1], motion[i, 2], motion[i, 3]
-        first_mirror = mirror_start[i]
-        for p in range(offsets[i], offsets[i + 1]):
-            k = neighbour[p]
-            s = 1.0 if p < first_mirror else -1.0
-            dx0 = s * motion[k, 0] - xi0
-            dx1 = motion[k, 1] - xi1
-            dv0 = s * motion[k, 2] - vi0
-            dv1 = motion[k, 3] - vi1
-            g0, g1 = weights[p, 0], weights[p, 1]
-            f00 += dx0 * g0
-            f01 += dx0 * g1
-            f10 += dx1 * g0
-            f11 += dx1 * g1
-            d00 += dv0 * g0
-            d01 += dv0 * g1
-            d10 += dv1 * g0
-            d11 += dv1 * g1
-            if hourglass:
-                w, wx0, wx1 = hourglass_pairs[p, 0], hourglass_pairs[p, 1], hourglass_pairs[p, 2]
-                a00 += dv0 * wx0
-                a01 += dv0 * wx1
-                a10 += dv1 * wx0
-                a11 += dv1 * wx1
-                b0 += w * dv0
-                b1 += w * dv1
-                c_sum += w * (dv0 * dv0 + dv1 * dv1)
+        for part in range(2):
+            start, stop, s = _row_part(offsets, mirror_start, i, part)
+            for p in range(start, stop):
+                k = neighbour[p]
+                dx0 = s * motion[k, 0] - xi0
+                dx1 = motion[k, 1] - xi1
+                dv0 = s * motion[k, 2] - vi0
+                dv1 = motion[k, 3] - vi1
+                g0, g1 = pair_record[p, 0], pair_record[p, 1]
+                f00 += dx0 * g0
+                f01 += dx0 * g1
+                f10 += dx1 * g0
+                f11 += dx1 * g1
+                d00 += dv0 * g0
+                d01 += dv0 * g1
+                d10 += dv1 * g0
+                d11 += dv1 * g1
+                if hourglass:
+                    w, wx0, wx1 = pair_record[p, 2], pair_record[p, 3], pair_record[p, 4]
+                    a00 += dv0 * wx0
+                    a01 += dv0 * wx1
+                    a10 += dv1 * wx0
+                    a11 += dv1 * wx1
+                    b0 += w * dv0
+                    b1 += w * dv1
+                    c_sum += w * (dv0 * dv0 + dv1 * dv1)
         det = f00 * f11 - f01 * f10
         folded[i] = False
         if not det > 0.0:
@@ -493,36 +500,51 @@ def _weighted_stress(deviatoric, pressure, viscous_pressure, Finv, hoop, J, V0, 
 
 
 @numba.njit(cache=True, parallel=True, fastmath={"contract"})
-def _gather_forces(velocity, reference_position, transpose_offsets, transpose_mirror_start, transpose_owner, weights,
-                   hourglass_weights,
-                   record, hoop_force, hourglass_sum, hourglass_scale, hourglass, mass, on_axis, axisymmetric, out):
+def _gather_forces(velocity, reference_position, transpose_offsets, transpose_mirror_start, transpose_owner,
+                   transpose_pair_record, record, hoop_force, hourglass_sum, hourglass_scale, hourglass, mass, on_axis,
+                   axisymmetric, out):
     """a_k = f_k / m_k with f_k = -sum_i (V0 P)_i G_ik - hoop + the hourglass terms
     w_ik c_i e_ik of each owner i - c_k sum_j w_kj e_kj, gathered over the transposed pairs
-    (no write conflicts between threads). c_i e_ik is recomputed from the owner's record
-    (`_weighted_stress`) as s (c Fdot_00 X_k,R - c v_k,R) + c Fdot_01 X_k,Z - c (Fdot X_i - v_i)_R
-    and likewise along Z, with s = -1 where the owner sees k through its mirror image (the
-    pairs from ``transpose_mirror_start`` on), whose R components change sign."""
+    (no write conflicts between threads). With the owner's record (`_weighted_stress`),
+    c_i e_ik = c_i Fdot_i X_k - c_i v_k - c_i (Fdot_i X_i - v_i), with the R components of
+    X_k, v_k and of the force negated (s = -1) where the owner sees k through its mirror
+    image (the pairs from ``transpose_mirror_start`` on). The terms in X_k and v_k are
+    constant over k's pairs, so the loop sums only the owners' factors:
+
+        f_R = -sum s (V0 P G)_R + X_R sum w c Fdot_RR + X_Z sum s w c Fdot_RZ - v_R sum w c
+              - sum s w c (Fdot X - v)_R
+        f_Z = -sum (V0 P G)_Z + X_R sum s w c Fdot_ZR + X_Z sum w c Fdot_ZZ - v_Z sum w c
+              - sum w c (Fdot X - v)_Z
+    """
     n = mass.size
     for k in numba.prange(n):
-        f0 = 0.0
-        f1 = 0.0
-        vk0, vk1 = velocity[k, 0], velocity[k, 1]
-        Xk0, Xk1 = reference_position[k, 0], reference_position[k, 1]
-        first_mirror = transpose_mirror_start[k]
-        for t in range(transpose_offsets[k], transpose_offsets[k + 1]):
-            i = transpose_owner[t]
-            s = 1.0 if t < first_mirror else -1.0
-            g0, g1 = weights[t, 0], weights[t, 1]
-            s0 = record[i, 0] * g0 + record[i, 1] * g1
-            s1 = record[i, 2] * g0 + record[i, 3] * g1
-            if hourglass:
-                w = hourglass_weights[t]
-                c = record[i, 10]
-                s0 -= w * (s * (record[i, 4] * Xk0 - c * vk0) + record[i, 5] * Xk1 - record[i, 8])
-                s1 -= w * (s * record[i, 6] * Xk0 + record[i, 7] * Xk1 - c * vk1 - record[i, 9])
-            f0 -= s * s0
-            f1 -= s1
+        stress0 = stress1 = 0.0
+        rr = rz = zr = zz = 0.0  # sums of w c Fdot, with the signs above
+        scale = 0.0  # sum of w c
+        own0 = own1 = 0.0  # sums of w c (Fdot X - v), with the signs above
+        for part in range(2):
+            start, stop, s = _row_part(transpose_offsets, transpose_mirror_start, k, part)
+            for t in range(start, stop):
+                i = transpose_owner[t]
+                g0, g1 = transpose_pair_record[t, 0], transpose_pair_record[t, 1]
+                stress0 += s * (record[i, 0] * g0 + record[i, 1] * g1)
+                stress1 += record[i, 2] * g0 + record[i, 3] * g1
+                if hourglass:
+                    w = transpose_pair_record[t, 2]
+                    sw = s * w
+                    rr += w * record[i, 4]
+                    rz += sw * record[i, 5]
+                    zr += sw * record[i, 6]
+                    zz += w * record[i, 7]
+                    scale += w * record[i, 10]
+                    own0 += sw * record[i, 8]
+                    own1 += w * record[i, 9]
+        f0 = -stress0
+        f1 = -stress1
         if hourglass:
+            X0, X1 = reference_position[k, 0], reference_position[k, 1]
+            f0 += X0 * rr + X1 * rz - velocity[k, 0] * scale - own0
+            f1 += X0 * zr + X1 * zz - velocity[k, 1] * scale - own1
             f0 -= hourglass_scale[k] * hourglass_sum[k, 0]
             f1 -= hourglass_scale[k] * hourglass_sum[k, 1]
         if axisymmetric:
