@@ -76,5 +76,42 @@ def test_unknown_name_lists_what_is_installed(fake_entry_points):
 
 
 def test_unknown_kind_is_named():
-    with pytest.raises(ValueError, match=r"unknown component kind 'solver'; expected one of \['basis', 'eos', 'kernel', 'material'\]"):
+    with pytest.raises(ValueError, match=r"unknown component kind 'solver'; expected one of \['basis', 'boundary', 'eos', 'formulation', 'kernel', 'material', 'smoother', 'viscosity'\]"):
         plugins.available("solver")
+
+
+def test_every_kind_a_user_names_is_registered_with_its_package():
+    from meshfree.plugins import GROUPS, registrations
+
+    assert {"kernel", "basis", "material", "eos", "boundary", "smoother", "viscosity", "formulation"} <= set(GROUPS)
+    expected = {"boundary": {"symmetry_axis", "traction_free", "rigid_anvil", "penalty_anvil"},
+                "smoother": {"conservative_smoothing"}, "viscosity": {"compression", "monaghan"},
+                "formulation": {"updated_lagrangian", "total_lagrangian", "variational_solid"}}
+    for kind, names in expected.items():
+        found = registrations(kind)
+        assert names <= set(found), kind
+        assert all(found[name].distribution == "meshfree" for name in names)
+
+
+def test_a_plugin_kernel_chosen_on_the_command_line_runs_noh(tmp_path):
+    import json
+
+    from meshfree.cli import main
+
+    assert main(["noh", "--kernel", "wendland_c6", "--particles", "200", "--end-time", "0.3", "--quiet",
+                 "--output", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["kernel"] == "WendlandC6" and summary["status"] == "finished"
+    assert abs(summary["shock_radius"] - 0.1) < 0.02  # the exact shock is at t / 3
+
+
+def test_the_command_line_choices_are_the_registered_names():
+    from meshfree.cli import build_parser
+    from meshfree.plugins import available
+
+    parser = build_parser()
+    commands = next(action for action in parser._actions if action.dest == "command").choices
+    noh_options = {action.dest: action for action in commands["noh"]._actions}
+    assert list(noh_options["kernel"].choices) == sorted(available("kernel"))
+    assert list(noh_options["basis"].choices) == sorted(available("basis"))
+    assert list(noh_options["viscosity"].choices) == sorted(available("viscosity")) + ["none"]

@@ -249,3 +249,24 @@ def test_a_non_finite_value_in_any_field_is_caught_at_its_step(tmp_path):
         simulation.run(1.0, progress=False)
     saved = mf.particles.ParticleState.load(tmp_path / "last_good_state.npz")
     assert saved.step == 3 and np.all(np.isfinite(saved.sound_speed))
+
+
+def test_the_progress_bar_shows_the_unit_the_step_and_the_rate_and_ends_at_100_percent_on_a_stop(capsys):
+    from meshfree.problems import noh
+
+    simulation = noh.build(particles=100)
+    simulation.run(10.0, progress="ms", stop_when=lambda s: s.state.step >= 150)
+    shown = capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1]
+    assert "100%" in shown and " ms simulated" in shown
+    assert "of 1e+04 ms" in shown  # the end time, 10 s, in the unit asked for
+    assert "step 128," in shown and "particle-steps/s" in shown  # the text of the last update
+    with pytest.raises(ValueError, match=r"progress shows simulated time in one of \['ms', 'ns', 's', 'us'\]"):
+        simulation.run(20.0, progress="minutes")
+
+
+def test_a_run_cut_short_by_max_steps_does_not_claim_100_percent(capsys):
+    from meshfree.problems import noh
+
+    noh.build(particles=100).run(10.0, progress=True, max_steps=70)
+    shown = capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1]
+    assert "100%" not in shown and " s simulated" in shown

@@ -31,9 +31,11 @@ def _info(arguments) -> int:
         group = plugins.GROUPS[kind][0]
         entries = plugins.registrations(kind)
         print(f"\n{kind} ({group}): {len(entries)} registered")
+        paths = {name: f"{entry.component.__module__}.{entry.component.__qualname__}" for name, entry in entries.items()}
+        name_width = max(map(len, entries), default=0)
+        path_width = max(map(len, paths.values()), default=0)
         for name in sorted(entries):
-            entry = entries[name]
-            print(f"  {name:<20} {entry.component.__module__}.{entry.component.__qualname__:<30} [{entry.distribution}]")
+            print(f"  {name:<{name_width}}  {paths[name]:<{path_width}}  [{entries[name].distribution}]")
     return 0
 
 
@@ -102,7 +104,7 @@ def _plot_convergence(studies, output: Path) -> Path:
 def _noh(arguments) -> int:
     import json
 
-    from .dissipation import ArtificialHeatConduction, CompressionViscosity, MonaghanViscosity
+    from .dissipation import ArtificialHeatConduction
     from .problems import noh
     from .simulation import SimulationUnstable
 
@@ -113,7 +115,8 @@ def _noh(arguments) -> int:
             basis=arguments.basis,
             a_cs=arguments.a_cs,
             lagrangian=arguments.lagrangian,
-            artificial_viscosity={"compression": CompressionViscosity(), "monaghan": MonaghanViscosity(), "none": None}[arguments.viscosity],
+            artificial_viscosity=None if arguments.viscosity == "none" else plugins.lookup("viscosity", arguments.viscosity)(),
+            kernel=arguments.kernel,
             mirror=not arguments.no_mirror,
             heat_conduction=None if arguments.heat_conduction is None else ArtificialHeatConduction(alpha=arguments.heat_conduction),
             courant_number=arguments.cfl,
@@ -390,11 +393,12 @@ def build_parser() -> argparse.ArgumentParser:
     noh = commands.add_parser("noh", help="the cylindrical Noh problem against its exact solution")
     noh.add_argument("--particles", type=int, default=800, metavar="N")
     noh.add_argument("--end-time", type=float, default=0.6, metavar="T")
-    noh.add_argument("--basis", choices=("msph", "cspm", "sph"), default="msph")
+    noh.add_argument("--basis", choices=_registered("basis"), default="msph")
+    noh.add_argument("--kernel", choices=_registered("kernel"), default="revised_gaussian")
     noh.add_argument("--a-cs", type=float, default=0.3, metavar="A", help="conservative smoothing coefficient")
     noh.add_argument("--lagrangian", choices=("total", "updated"), default="total",
                      help="basis on the initial positions (total, default) or rebuilt every step (updated)")
-    noh.add_argument("--viscosity", choices=("compression", "monaghan", "none"), default="compression",
+    noh.add_argument("--viscosity", choices=_registered("viscosity") + ["none"], default="compression",
                      help="artificial viscosity, alpha = 1, beta = 2 (default compression; none is the paper's "
                           "printed configuration; monaghan needs --lagrangian updated)")
     noh.add_argument("--no-mirror", action="store_true", help="no mirror particles across the axis (as in the paper)")

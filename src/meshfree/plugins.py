@@ -1,8 +1,9 @@
 """Component discovery through entry points, for built-ins and plugins alike.
 
 Each kind of component has one entry-point group (``meshfree.kernels``, ``meshfree.basis``,
-``meshfree.materials``, ``meshfree.eos``)
-and one abstract base. meshfree registers its own components through the same groups, so
+``meshfree.materials``, ``meshfree.eos``, ``meshfree.boundaries``, ``meshfree.smoothers``,
+``meshfree.viscosities``, ``meshfree.formulations``) and one abstract base (`GROUPS`). Every
+name a user types (a command-line choice, a material file's ``kind``) is resolved here. meshfree registers its own components through the same groups, so
 the plugin path runs every time. A plugin that fails to load, is registered twice or is not
 a concrete subclass of the base gives a `RuntimeWarning` and is skipped: one broken plugin
 never breaks the package.
@@ -32,6 +33,10 @@ GROUPS: dict[str, tuple[str, str]] = {
     "basis": ("meshfree.basis", "meshfree.basis:BasisBuilder"),
     "material": ("meshfree.materials", "meshfree.materials:Material"),
     "eos": ("meshfree.eos", "meshfree.eos:EOS"),
+    "boundary": ("meshfree.boundaries", "meshfree.boundaries:Boundary"),
+    "smoother": ("meshfree.smoothers", "meshfree.smoothers:Smoother"),
+    "viscosity": ("meshfree.viscosities", "meshfree.dissipation:ArtificialViscosity"),
+    "formulation": ("meshfree.formulations", "meshfree.formulations:Formulation"),
 }
 
 

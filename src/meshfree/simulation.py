@@ -258,7 +258,7 @@ class Simulation:
         end_time: float,
         *,
         max_steps: int | None = None,
-        progress: bool = True,
+        progress: bool | str = True,
         callbacks: Sequence[Callable[["Simulation"], None]] = (),
         stop_when: Callable[["Simulation"], bool] | None = None,
         checkpoint_every: float | None = None,
@@ -268,7 +268,8 @@ class Simulation:
     ) -> ParticleState:
         """Advance to ``end_time`` (or ``max_steps`` steps, or until ``stop_when(simulation)``
         is true after a step). ``callbacks`` are called after each step with the simulation.
-        Returns the state.
+        ``progress`` shows a bar on stderr, with simulated time in seconds, or in the unit it
+        names (``"ms"``, ``"us"``, ``"ns"``). Returns the state.
 
         With ``checkpoint_every`` (simulated seconds) a checkpoint is written to
         ``checkpoint_directory`` each time the time passes a multiple of it
@@ -288,7 +289,8 @@ class Simulation:
             if not (isinstance(keep_checkpoints, int) and keep_checkpoints >= 1):
                 raise ValueError(f"keep_checkpoints must be a positive number, got {keep_checkpoints!r}")
             next_checkpoint = (math.floor(state.time / checkpoint_every) + 1) * checkpoint_every
-        bar = _progress_bar(progress, state.time, end_time)
+        bar = _progress_bar(progress, state.time, end_time, state.particle_count, state.step)
+        finished = stopping = False
         # Two copies: each step is copied into the spare one while it is checked, and the two
         # change roles when the step is good; the last good state is never overwritten.
         last_good, spare = state.copy(), state.copy()
@@ -323,7 +325,7 @@ class Simulation:
                 for callback in callbacks:
                     callback(self)
                 if bar is not None:
-                    bar.update(dt)
+                    bar.update(dt, state.step)
                 stopping = stop_when is not None and stop_when(self)
                 # A step shortened to land on end_time belongs to this run's end only: no
                 # checkpoint there, so that every checkpoint lies on the trajectory of any
@@ -335,9 +337,10 @@ class Simulation:
                     next_checkpoint = (math.floor(state.time / checkpoint_every * (1.0 + 1e-12)) + 1) * checkpoint_every
                 if stopping:
                     break
+            finished = stopping or not state.time < end_time * (1.0 - 1e-12)
         finally:
             if bar is not None:
-                bar.close()
+                bar.close(finished)
         return state
 
 
@@ -437,17 +440,47 @@ def _first_negative(values, strict=True):
     return -1
 
 
-def _progress_bar(enabled, start, end):
-    if not enabled:
-        return None
-    from tqdm import tqdm
+#: The time units a progress bar can show: name -> seconds per unit.
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 
-    return tqdm(
-        total=end - start,
-        initial=0.0,
-        file=sys.stderr,
-        bar_format="{l_bar}{bar}| simulated {n:.4g} of {total:.4g} [{elapsed}<{remaining}]",
-        desc="meshfree",
-        mininterval=1.0,
-        leave=True,
-    )
+
+class _ProgressBar:
+    """Simulated time in a chosen unit, the step and the particle-step rate; it ends at
+    100 % when a stop criterion ends the run before its end time. The bar is refreshed once
+    a second and its text updated every 64 steps, so it costs the step nothing measurable."""
+
+    def __init__(self, unit, start, end, particles, first_step):
+        from tqdm import tqdm
+
+        self.scale, self.unit = 1.0 / TIME_UNITS[unit], unit
+        self.particles, self.first_step, self.pending, self.steps = particles, first_step, 0.0, 0
+        self.bar = tqdm(
+            total=(end - start) * self.scale, initial=0.0, file=sys.stderr, desc="meshfree", mininterval=1.0,
+            leave=True, bar_format="{l_bar}{bar}| {n:.4g} of {total:.4g} " + unit + " simulated, {postfix} "
+                                   "[{elapsed}<{remaining}]",
+        )
+
+    def update(self, dt, step):
+        self.pending += dt * self.scale
+        self.steps += 1
+        if self.steps % 64 == 0:
+            elapsed = self.bar.format_dict["elapsed"]
+            rate = self.particles * (step - self.first_step) / elapsed if elapsed > 0 else 0.0
+            self.bar.set_postfix_str(f"step {step}, {rate:.3g} particle-steps/s", refresh=False)
+            self.bar.update(self.pending)
+            self.pending = 0.0
+
+    def close(self, finished):
+        self.bar.update(self.pending)
+        if finished:  # the end time or the stop criterion: the run is complete
+            self.bar.update(self.bar.total - self.bar.n)
+        self.bar.close()
+
+
+def _progress_bar(progress, start, end, particles, first_step):
+    if not progress:
+        return None
+    unit = "s" if progress is True else progress
+    if unit not in TIME_UNITS:
+        raise ValueError(f"progress shows simulated time in one of {sorted(TIME_UNITS)}, got {progress!r}")
+    return _ProgressBar(unit, start, end, particles, first_step)

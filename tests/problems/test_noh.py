@@ -38,7 +38,7 @@ def test_shock_radius_and_l1_error_of_the_exact_profile():
 
 
 def test_bad_problem_parameters_are_named():
-    with pytest.raises(ValueError, match="basis must be one of"):
+    with pytest.raises(ValueError, match="no basis named .fem.; installed: cspm, msph, sph"):
         noh.build(basis="fem")
     with pytest.raises(ValueError, match="particles must be at least 10, got 3"):
         noh.build(particles=3)

@@ -88,6 +88,7 @@ def analyse(simulation: Simulation, wall_seconds: float) -> dict:
     summary = {
         "time": state.time,
         "basis": simulation.basis.name,
+        "kernel": simulation.basis.kernel.name,
         "particles": state.particle_count,
         "steps": state.step,
         "wall_seconds": wall_seconds,

@@ -7,26 +7,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import basis as basis_module
+from ... import plugins
 from ...balance import BalanceLaws
-from ...formulations import TotalLagrangian, UpdatedLagrangian
 from ...boundaries import SymmetryAxis
 from ...dissipation import ArtificialHeatConduction, ArtificialViscosity, CompressionViscosity
 from ...eos import IdealGasEOS
 from ...geometry import CylindricalRadial
-from ...kernels import RevisedGaussian
 from ...materials import IdealGas
 from ...simulation import Simulation
 from ...smoothers import ConservativeSmoothing
 from ...timestepping import CourantTimeStep
 
-__all__ = ["GAMMA", "BASES", "DEFAULT_VISCOSITY", "build"]
+__all__ = ["GAMMA", "LAGRANGIAN", "DEFAULT_VISCOSITY", "build"]
 
 GAMMA = 5.0 / 3.0
 POST_SHOCK = {"density": 16.0, "pressure": 16.0 / 3.0, "radial_velocity": 0.0, "specific_energy": 0.5}
-BASES = {"msph": basis_module.MSPH, "cspm": basis_module.CSPM, "sph": basis_module.SPH}
-#: The collocation formulations by the name the command line uses.
-LAGRANGIAN = {"total": TotalLagrangian, "updated": UpdatedLagrangian}
+#: ``lagrangian=`` chooses the registered collocation formulation ``<lagrangian>_lagrangian``.
+LAGRANGIAN = ("total", "updated")
 #: The error window of the Spheral Noh test at t = 0.6, which excludes the wall-heated core.
 ERROR_WINDOW = (0.05, 0.35)
 
@@ -51,7 +48,8 @@ def build(
 ) -> Simulation:
     """The Noh scene of the paper (section 4.1): ``particles`` uniformly spaced on
     0 <= R <= 1 (one on the axis), ring masses of the tributary annuli (exact total mass pi),
-    revised Gauss kernel, h = 1.5 spacings, the chosen basis, conservative smoothing with
+    revised Gauss kernel (``kernel``: a registered name or a `Kernel`), h = 1.5 spacings, the
+    chosen basis (a registered name), conservative smoothing with
     coefficient ``a_cs`` that deposits the kinetic energy it removes as heat, C_cfl =
     ``courant_number`` (0.2, eq. 3.22).
 
@@ -66,11 +64,14 @@ def build(
     """
     if particles < 10:
         raise ValueError(f"particles must be at least 10, got {particles!r}")
-    if basis not in BASES:
-        raise ValueError(f"basis must be one of {sorted(BASES)}, got {basis!r}")
+    builder = plugins.lookup("basis", basis)
     if lagrangian not in LAGRANGIAN:
-        raise ValueError(f"lagrangian must be one of {sorted(LAGRANGIAN)}, got {lagrangian!r}")
-    kernel = kernel if kernel is not None else RevisedGaussian()
+        raise ValueError(f"lagrangian must be one of {LAGRANGIAN}, got {lagrangian!r}")
+    formulation = plugins.lookup("formulation", f"{lagrangian}_lagrangian")
+    if kernel is None:
+        kernel = "revised_gaussian"
+    if isinstance(kernel, str):
+        kernel = plugins.lookup("kernel", kernel)()
     geometry = CylindricalRadial()
     radius = np.linspace(0.0, 1.0, particles)
     spacing = radius[1] - radius[0]
@@ -87,9 +88,9 @@ def build(
             "smoothing_length": smoothing_ratio * spacing,
         },
         geometry=geometry,
-        basis=BASES[basis](kernel=kernel),
+        basis=builder(kernel=kernel),
         material=IdealGas(eos=IdealGasEOS(gamma=GAMMA)),
-        formulation=LAGRANGIAN[lagrangian](
+        formulation=formulation(
             balance=BalanceLaws(artificial_viscosity=artificial_viscosity, heat_conduction=heat_conduction)),
         boundaries=[SymmetryAxis(mirror=mirror)],
         smoother=ConservativeSmoothing(

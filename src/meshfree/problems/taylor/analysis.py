@@ -171,7 +171,7 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
         simulation.restore(restart, callbacks=callbacks, stop_when=stop)
     first_step = simulation.state.step
     start = clock.perf_counter()
-    simulation.run(end_time if end_time is not None else maximum_time, progress=progress,
+    simulation.run(end_time if end_time is not None else maximum_time, progress="us" if progress is True else progress,
                    callbacks=callbacks, stop_when=stop, checkpoint_every=checkpoint_every,
                    checkpoint_directory=checkpoint_directory, checkpoint_scene=checkpoint_scene)
     wall = clock.perf_counter() - start
