@@ -75,6 +75,8 @@ CASES = [
     ("taylor-formulation-unknown", "taylor --formulation total", "argument --formulation: invalid choice: 'total'"),
     ("taylor-end-time-zero", "taylor --end-time 0", "--end-time must be a positive time in seconds, got 0.0"),
     ("taylor-checkpoint-negative", "taylor --checkpoint-every -1", "expected a positive time in seconds, got '-1'"),
+    ("taylor-revolve-alone", "taylor --vtk-revolve", "--vtk-revolve shapes the VTK series of --vtk-every T; give both"),
+    ("noh-vtk-every-zero", "noh --vtk-every 0", "argument --vtk-every: expected a positive time in seconds, got '0'"),
     ("taylor-restart-and-output", "taylor --restart DIR/a --output DIR/b",
      "--restart DIR/a continues the run in that directory; --output DIR/b names another"),
     ("material-missing", "taylor --material DIR/missing.toml", "DIR/missing.toml' cannot be read: No such file or directory"),

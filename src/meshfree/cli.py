@@ -127,15 +127,22 @@ def _noh(arguments) -> int:
         raise ConfigurationError(str(error)) from None
     scene = _scene_of(arguments)
     checkpoint = _restart_checkpoint(arguments, output, scene)
+    outputs = _vtk_outputs(arguments, output, time_scale=1.0, time_unit="s")
     if checkpoint is not None:
-        simulation.restore(checkpoint)
+        simulation.restore(checkpoint, callbacks=outputs)
     if not simulation.state.time < arguments.end_time < np.inf:
         after = "0" if checkpoint is None else f"the checkpoint's t = {simulation.state.time!r}"
         raise ConfigurationError(f"--end-time must be a finite time after {after}, got {arguments.end_time!r}")
     output.mkdir(parents=True, exist_ok=True)
+    if checkpoint is None:
+        for series in outputs:
+            series(simulation)  # the state at time 0
     start = time.perf_counter()
     try:
-        simulation.run(arguments.end_time, progress=not arguments.quiet, **_checkpointing(arguments, output, scene))
+        simulation.run(arguments.end_time, progress=not arguments.quiet, callbacks=outputs,
+                       **_checkpointing(arguments, output, scene))
+        for series in outputs:
+            series.close(simulation)
     except SimulationUnstable as error:
         summary = {
             "status": "unstable",
@@ -159,7 +166,20 @@ def _noh(arguments) -> int:
 
 
 #: Options that say how a run is carried out, not what is simulated: a restart may change them.
-_NOT_SCENE = {"command", "run", "output", "quiet", "restart", "checkpoint_every", "end_time"}
+_NOT_SCENE = {"command", "run", "output", "quiet", "restart", "checkpoint_every", "end_time", "vtk_every",
+              "vtk_revolve"}
+
+
+def _vtk_outputs(arguments, output, *, time_scale, time_unit) -> list:
+    """The VTK series of ``--vtk-every`` (none without it), in OUTPUT/vtk."""
+    from .output import VTKSeries
+
+    if arguments.vtk_every is None:
+        if arguments.vtk_revolve:
+            raise ConfigurationError("--vtk-revolve shapes the VTK series of --vtk-every T; give both")
+        return []
+    return [VTKSeries(output / "vtk", every=arguments.vtk_every, revolve=arguments.vtk_revolve,
+                      time_scale=time_scale, time_unit=time_unit)]
 
 
 def _output_of(arguments, default) -> Path:
@@ -274,11 +294,13 @@ def _taylor(arguments) -> int:
     if arguments.material is not None:
         recorded["material_sha256"] = hashlib.sha256(Path(arguments.material).read_bytes()).hexdigest()
     checkpoint = _restart_checkpoint(arguments, output, recorded)
+    outputs = _vtk_outputs(arguments, output, time_scale=1e6, time_unit="us")
     output.mkdir(parents=True, exist_ok=True)
     try:
-        simulation, summary, history, snapshots = taylor.run(**scene, simulation=simulation, end_time=end_time,
-                                                             progress=not arguments.quiet, restart=checkpoint,
-                                                             **_checkpointing(arguments, output, recorded))
+        simulation, summary, history, snapshots = taylor.run(
+            **scene, simulation=simulation, end_time=end_time, progress=not arguments.quiet, restart=checkpoint,
+            outputs=outputs,
+            **_checkpointing(arguments, output, recorded))
     except SimulationUnstable as error:
         (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)}, indent=2) + "\n")
         print(f"Taylor run stopped: {error}", file=sys.stderr)
@@ -371,6 +393,12 @@ def _registered(kind) -> list[str]:
     return sorted(plugins.available(kind))
 
 
+def _add_output_options(command, revolve_help) -> None:
+    command.add_argument("--vtk-every", type=_positive_time, default=None, metavar="T",
+                         help="write the particles for ParaView (OUTPUT/vtk/particles.pvd) every T simulated seconds")
+    command.add_argument("--vtk-revolve", action="store_true", help=revolve_help)
+
+
 def _add_checkpoint_options(command) -> None:
     command.add_argument("--checkpoint-every", type=_positive_time, default=None, metavar="T",
                          help="write a checkpoint to OUTPUT/checkpoints every T simulated seconds (the newest 3 kept)")
@@ -409,6 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also limit dt to C / max|div U| (off in the paper)")
     noh.add_argument("--output", default=None, metavar="DIR", help="default output/noh")
     _add_checkpoint_options(noh)
+    _add_output_options(noh, "write each ring of particles as the full circle it stands for")
     noh.add_argument("--quiet", action="store_true", help="no progress bar")
     noh.set_defaults(run=_noh)
     taylor = commands.add_parser("taylor", help="the Taylor impact test of a rod on a rigid anvil")
@@ -437,6 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="seconds; default: until the rod has finished deforming (at most 200 us)")
     taylor.add_argument("--output", default=None, metavar="DIR", help="default output/taylor")
     _add_checkpoint_options(taylor)
+    _add_output_options(taylor, "write the rod revolved about its axis, in 3-D (24 copies of each particle)")
     taylor.add_argument("--quiet", action="store_true", help="no progress bar")
     taylor.set_defaults(run=_taylor)
     table1 = commands.add_parser("table1", help="the twelve House-Lewis tests with Table 1's settings, on dask")

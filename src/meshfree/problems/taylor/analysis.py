@@ -135,7 +135,7 @@ def tail_velocity_drop(history: History, fraction: float = 0.01) -> float | None
 
 def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress: bool = True,
         history_every: int = 10, drift_time: float = DRIFT_TIME, simulation=None, checkpoint_every=None,
-        checkpoint_directory=None, checkpoint_scene=None, restart=None, **scene):
+        checkpoint_directory=None, checkpoint_scene=None, restart=None, outputs=(), **scene):
     """Build (``scene`` are the keywords of `build`) and run one Taylor impact; ``simulation``
     is the scene already built from the same keywords, if the caller has it.
 
@@ -166,15 +166,21 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
     history = History(simulation, _probes(identity), every=history_every)
     snapshots = Snapshots([15e-6, 30e-6], fields=("position", "plastic_strain", "temperature"))
     stop = None if end_time is not None else AllOf(PlasticWorkSettled(), KineticEnergyBelow(KINETIC_FRACTION))
-    callbacks = [impulse, history, snapshots]
+    callbacks = [impulse, history, snapshots, *outputs]
     if restart is not None:
         simulation.restore(restart, callbacks=callbacks, stop_when=stop)
+    else:
+        for output in outputs:
+            output(simulation)  # the state at time 0
     first_step = simulation.state.step
     start = clock.perf_counter()
     simulation.run(end_time if end_time is not None else maximum_time, progress="us" if progress is True else progress,
                    callbacks=callbacks, stop_when=stop, checkpoint_every=checkpoint_every,
                    checkpoint_directory=checkpoint_directory, checkpoint_scene=checkpoint_scene)
     wall = clock.perf_counter() - start
+    for output in outputs:
+        if hasattr(output, "close"):
+            output.close(simulation)
     history(simulation, force=True)
     state = simulation.state
     if stop is None:
