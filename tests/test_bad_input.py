@@ -99,6 +99,9 @@ CASES = [
     ("table1-test-13", "table1 --tests 13", "argument --tests: test numbers are 1-12, got 13"),
     ("table1-tests-text", "table1 --tests a,b", "expected comma-separated test numbers 1-12, got 'a,b'"),
     ("table1-test-twice", "table1 --tests 7,7", "a test is named twice in '7,7'"),
+    ("plot-no-run", "plot DIR/empty", "DIR/empty holds no finished run: looked for profile.csv (a Noh run)"),
+    ("plot-format", "plot DIR/earlier_run --formats png,gif", "--formats takes png, pdf and svg, got gif"),
+    ("plot-not-a-directory", "plot DIR/a_file", "DIR/a_file is not a directory of run outputs"),
     ("study-kind-unknown", "study speed", "argument kind: invalid choice: 'speed'"),
     ("study-values-text", "study particles --values many", "are whole numbers of radial particles, at least 3, comma-separated"),
     ("study-values-small", "study particles --values 0", "are whole numbers of radial particles, at least 3; got 0"),
@@ -129,10 +132,11 @@ def directory(tmp_path):
 
 def _message(arguments: str, directory: Path, capsys) -> str:
     argv = arguments.replace("DIR", str(directory)).split()
-    if argv[0] in ("noh", "taylor", "table1", "study") and "--output" not in argv and "--restart" not in argv:
+    runs = argv[0] in ("noh", "taylor", "table1", "study")
+    if runs and "--output" not in argv and "--restart" not in argv:
         argv += ["--output", str(directory / "earlier_run")]
     with pytest.raises(SystemExit) as exit_:
-        main(argv + ["--quiet"])
+        main(argv + (["--quiet"] if runs else []))
     assert exit_.value.code == 2
     error = capsys.readouterr().err
     assert "Traceback" not in error

@@ -6,6 +6,7 @@
 - ``meshfree noh``: the cylindrical Noh problem against its exact solution.
 - ``meshfree taylor``: the Taylor impact test against the paper, LS-DYNA and the experiment.
 - ``meshfree table1`` and ``meshfree study``: the paper's campaigns of Taylor runs on dask.
+- ``meshfree plot DIR``: the standard figures of a finished run, as PNG and PDF.
 """
 
 from __future__ import annotations
@@ -311,6 +312,33 @@ def _taylor(arguments) -> int:
     return 0
 
 
+def _plot(arguments) -> int:
+    """The standard figures of every finished run found in DIR."""
+    from .problems import campaign, noh, taylor
+
+    directory = Path(arguments.directory)
+    if not directory.is_dir():
+        raise ConfigurationError(f"{directory} is not a directory of run outputs")
+    formats = [part.strip() for part in arguments.formats.split(",")]
+    bad = [part for part in formats if part not in ("png", "pdf", "svg")]
+    if bad:
+        raise ConfigurationError(f"--formats takes png, pdf and svg, got {', '.join(bad)}")
+    readers = [("profile.csv", "a Noh run", noh.figures_from), ("history.csv", "a Taylor run", taylor.figures_from),
+               ("table1.csv", "a Table 1 campaign", campaign.figures_from)]
+    made = []
+    try:
+        for name, what, reader in readers:
+            if (directory / name).exists():
+                made += reader(directory, formats)
+    except (OSError, ValueError, KeyError) as error:
+        raise ConfigurationError(f"{directory}: {error}") from None
+    if not made:
+        looked = ", ".join(f"{name} ({what})" for name, what, _ in readers)
+        raise ConfigurationError(f"{directory} holds no finished run: looked for {looked}")
+    print("wrote " + ", ".join(str(path) for path in made))
+    return 0
+
+
 def _table1(arguments) -> int:
     from .problems import campaign
 
@@ -469,6 +497,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_output_options(taylor, "write the rod revolved about its axis, in 3-D (24 copies of each particle)")
     taylor.add_argument("--quiet", action="store_true", help="no progress bar")
     taylor.set_defaults(run=_taylor)
+    plot = commands.add_parser("plot", help="the standard figures of a finished run, as PNG and PDF")
+    plot.add_argument("directory", metavar="DIR", help="the output directory of noh, taylor or table1")
+    plot.add_argument("--formats", default="png,pdf", metavar="png,pdf", help="figure formats (png, pdf, svg)")
+    plot.set_defaults(run=_plot)
     table1 = commands.add_parser("table1", help="the twelve House-Lewis tests with Table 1's settings, on dask")
     table1.add_argument("--tests", type=_test_numbers, default=None, metavar="1,2,...",
                         help="comma-separated test numbers (default all)")

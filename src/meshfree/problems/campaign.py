@@ -105,6 +105,24 @@ def _markdown(rows) -> str:
     return "Lengths and diameters in mm; errors against the experiment.\n\n" + "\n".join(lines) + "\n"
 
 
+def figures_from(directory, formats=("png", "pdf")) -> list[Path]:
+    """The parity plot of a finished Table 1 campaign in ``directory`` (`table1.csv`), in each
+    of ``formats``, under ``directory/figures``."""
+    directory = Path(directory)
+    with (directory / "table1.csv").open() as handle:
+        rows = [{key: (value if key in ("status", "error") else float(value) if value else float("nan"))
+                 for key, value in row.items()} for row in csv.DictReader(handle)]
+    for row in rows:
+        row["test"] = int(row["test"])
+    figures = directory / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    made = []
+    for suffix in formats:
+        _parity_plot(rows, figures / f"parity.{suffix}")
+        made.append(figures / f"parity.{suffix}")
+    return made
+
+
 def _pyplot():
     import matplotlib
 

@@ -31,6 +31,22 @@ def write_outputs(simulation: Simulation, summary: dict, output: Path) -> list[P
     return [summary_path, profile_path, plot(computed, simulation.state.time, output / "noh.png")]
 
 
+def figures_from(directory, formats=("png", "pdf")) -> list[Path]:
+    """The Noh profiles of a finished run in ``directory`` (`profile.csv`, the time from
+    `summary.json`) against the exact solution, in each of ``formats``, under
+    ``directory/figures``."""
+    directory = Path(directory)
+    summary = json.loads((directory / "summary.json").read_text())
+    if "time" not in summary:
+        raise ValueError(f"{directory / 'summary.json'} is not the summary of a finished Noh run (no 'time')")
+    with (directory / "profile.csv").open() as handle:
+        rows = list(csv.reader(handle))
+    computed = {name: np.array([float(row[k]) for row in rows[1:]]) for k, name in enumerate(rows[0])}
+    figures = directory / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    return [plot(computed, summary["time"], figures / f"noh.{suffix}") for suffix in formats]
+
+
 def plot(computed, time, path: Path) -> Path:
     import matplotlib
 

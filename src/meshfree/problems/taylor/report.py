@@ -125,8 +125,9 @@ def _pyplot():
 
 
 def plot_histories(history, path):
+    """The paper's Figs. 2-5 from a `History` or from its rows as an array."""
     plt = _pyplot()
-    data = history.array()
+    data = history.array() if hasattr(history, "array") else np.asarray(history)
     figure, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
     panels = [
         (4, "impact-face centre lift [mm]", "Fig. 2"), (3, "tail axial velocity [m/s]", "Fig. 3"),
@@ -146,11 +147,14 @@ def plot_histories(history, path):
 
 
 def plot_contours(snapshots, path):
+    """Plastic strain and temperature near the impact face (Figs. 6 and 8) at each snapshot
+    (a `Snapshots`, or a mapping of time to a shot of fields with its ``time``)."""
     plt = _pyplot()
-    times = sorted(snapshots.taken)
+    taken = snapshots.taken if hasattr(snapshots, "taken") else snapshots
+    times = sorted(taken)
     figure, axes = plt.subplots(2, len(times), figsize=(4.5 * len(times), 8), squeeze=False)
     for column, when in enumerate(times):
-        shot = snapshots.taken[when]
+        shot = taken[when]
         r, z = shot["position"][:, 0] * 1e3, shot["position"][:, 1] * 1e3
         near = z < 12.0
         for row, (name, label) in enumerate((("plastic_strain", "effective plastic strain"), ("temperature", "temperature [K]"))):
@@ -171,3 +175,25 @@ def plot_contours(snapshots, path):
     figure.savefig(path, dpi=110)
     plt.close(figure)
     return path
+
+
+def figures_from(directory, formats=("png", "pdf")) -> list:
+    """The standard figures of a finished Taylor run in ``directory`` (`history.csv`, and
+    `final_state.npz` when present), in each of ``formats``, under ``directory/figures``."""
+    directory = Path(directory)
+    figures = directory / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    with (directory / "history.csv").open() as handle:
+        rows = list(csv.reader(handle))
+    if rows[0] != list(HISTORY_COLUMNS):
+        raise ValueError(f"{directory / 'history.csv'} has the columns {rows[0]}, not those of a Taylor run "
+                         f"{list(HISTORY_COLUMNS)}")
+    data = np.array(rows[1:], dtype=float)
+    made = [plot_histories(data, figures / f"histories.{suffix}") for suffix in formats]
+    final = directory / "final_state.npz"
+    if final.exists():
+        with np.load(final) as state:
+            shot = {name: state[name] for name in ("position", "plastic_strain", "temperature") if name in state.files}
+            shot["time"] = float(state["time"])
+        made += [plot_contours({shot["time"]: shot}, figures / f"final_state.{suffix}") for suffix in formats]
+    return made
