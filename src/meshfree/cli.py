@@ -6,6 +6,7 @@
 - ``meshfree noh``: the cylindrical Noh problem against its exact solution.
 - ``meshfree taylor``: the Taylor impact test against the paper, LS-DYNA and the experiment.
 - ``meshfree table1`` and ``meshfree study``: the paper's campaigns of Taylor runs on dask.
+- ``meshfree run SCENE.toml``: any simulation described in a scene file (`meshfree.scenes`).
 - ``meshfree plot DIR``: the standard figures of a finished run, as PNG and PDF.
 """
 
@@ -129,15 +130,7 @@ def _noh(arguments) -> int:
     scene = _scene_of(arguments)
     checkpoint = _restart_checkpoint(arguments, output, scene)
     outputs = _vtk_outputs(arguments, output, time_scale=1.0, time_unit="s")
-    if checkpoint is not None:
-        simulation.restore(checkpoint, callbacks=outputs)
-    if not simulation.state.time < arguments.end_time < np.inf:
-        after = "0" if checkpoint is None else f"the checkpoint's t = {simulation.state.time!r}"
-        raise ConfigurationError(f"--end-time must be a finite time after {after}, got {arguments.end_time!r}")
-    output.mkdir(parents=True, exist_ok=True)
-    if checkpoint is None:
-        for series in outputs:
-            series(simulation)  # the state at time 0
+    _start(simulation, checkpoint, outputs, arguments.end_time, output)
     start = time.perf_counter()
     try:
         simulation.run(arguments.end_time, progress=not arguments.quiet, callbacks=outputs,
@@ -220,6 +213,20 @@ def _restart_checkpoint(arguments, output, scene):
     print(f"continuing from {checkpoint.path.name}: step {checkpoint.step}, t = {checkpoint.time:.6g} s",
           file=sys.stderr)
     return checkpoint
+
+
+def _start(simulation, checkpoint, outputs, end_time, output) -> None:
+    """Continue from ``checkpoint`` (with the outputs' memory) or write the outputs' state at
+    time 0; refuse an end time that is not ahead. Nothing is written before the checks."""
+    if checkpoint is not None:
+        simulation.restore(checkpoint, callbacks=outputs)
+    if not simulation.state.time < end_time < np.inf:
+        after = "0" if checkpoint is None else f"the checkpoint's t = {simulation.state.time!r}"
+        raise ConfigurationError(f"--end-time must be a finite time after {after}, got {end_time!r}")
+    output.mkdir(parents=True, exist_ok=True)
+    if checkpoint is None:
+        for series in outputs:
+            series(simulation)  # the state at time 0
 
 
 def _positive_time(text: str) -> float:
@@ -309,6 +316,59 @@ def _taylor(arguments) -> int:
     paths = taylor.write_outputs(simulation, summary, history, snapshots, output)
     print(taylor.text_report(summary))
     print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def _run(arguments) -> int:
+    """Any scene file: build, check, run, write summary.json, final_state.npz and the outputs
+    the scene or the options ask for."""
+    import json
+
+    from .accounts import accounts
+    from .output import VTKSeries
+    from .scenes import SceneError, load_scene
+    from .simulation import SimulationUnstable
+
+    scene_path = Path(arguments.scene)
+    output = _output_of(arguments, f"output/{scene_path.stem}")
+    try:
+        scene = load_scene(scene_path, failure_directory=output)
+    except SceneError as error:
+        raise ConfigurationError(str(error)) from None
+    simulation = scene.simulation
+    end_time = arguments.end_time if arguments.end_time is not None else scene.end_time
+    if end_time is None:
+        raise ConfigurationError(f"{scene_path.name} sets no end_time; give --end-time T")
+    recorded = {"scene": scene.source}
+    checkpoint = _restart_checkpoint(arguments, output, recorded)
+    vtk_every = arguments.vtk_every if arguments.vtk_every is not None else scene.vtk_every
+    revolve = arguments.vtk_revolve or scene.vtk_revolve
+    if revolve and vtk_every is None:
+        raise ConfigurationError("--vtk-revolve shapes the VTK series of --vtk-every T; give both")
+    outputs = [] if vtk_every is None else [VTKSeries(output / "vtk", every=vtk_every, revolve=revolve)]
+    _start(simulation, checkpoint, outputs, end_time, output)
+    start = time.perf_counter()
+    try:
+        simulation.run(end_time, progress=not arguments.quiet, callbacks=outputs,
+                       **_checkpointing(arguments, output, recorded))
+    except SimulationUnstable as error:
+        (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)}, indent=2) + "\n")
+        print(f"run stopped: {error}", file=sys.stderr)
+        return 1
+    wall = time.perf_counter() - start
+    for series in outputs:
+        series.close(simulation)
+    state = simulation.state
+    summary = {"status": "finished", "scene": str(scene_path), "particles": state.particle_count, "steps": state.step,
+               "end_time": state.time, "wall_seconds": wall,
+               "restarted_from_step": None if checkpoint is None else checkpoint.step, **accounts(simulation)}
+    (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    state.save(output / "final_state.npz")
+    print(f"{scene_path.name}: {state.particle_count} particles, {state.step} steps to t = {state.time:.6g} s in "
+          f"{wall:.1f} s; energy error {100 * summary['energy_error']:+.3f} %")
+    for warning in summary["warnings"]:
+        print(f"warning: {warning}")
+    print(f"wrote {output / 'summary.json'}, {output / 'final_state.npz'}" + (f", {output / 'vtk'}" if outputs else ""))
     return 0
 
 
@@ -497,6 +557,15 @@ def build_parser() -> argparse.ArgumentParser:
     _add_output_options(taylor, "write the rod revolved about its axis, in 3-D (24 copies of each particle)")
     taylor.add_argument("--quiet", action="store_true", help="no progress bar")
     taylor.set_defaults(run=_taylor)
+    run = commands.add_parser("run", help="any simulation described in a scene file (TOML)")
+    run.add_argument("scene", metavar="SCENE.toml", help="the scene (docs/scenes.md; examples/scenes/)")
+    run.add_argument("--end-time", type=_positive_time, default=None, metavar="T",
+                     help="seconds; default the scene's end_time")
+    run.add_argument("--output", default=None, metavar="DIR", help="default output/<scene name>")
+    _add_checkpoint_options(run)
+    _add_output_options(run, "write an axisymmetric body revolved about its axis, in 3-D")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(run=_run)
     plot = commands.add_parser("plot", help="the standard figures of a finished run, as PNG and PDF")
     plot.add_argument("directory", metavar="DIR", help="the output directory of noh, taylor or table1")
     plot.add_argument("--formats", default="png,pdf", metavar="png,pdf", help="figure formats (png, pdf, svg)")

@@ -84,17 +84,23 @@ def material_from_table(table: dict, where: str = "[material]"):
     return component_from_table("material", table, where, nested)
 
 
-def load_material(path):
-    """The material described by the TOML file at ``path`` (module docstring)."""
-    path = Path(path)
+def read_toml(path: Path, what: str, error_class):
+    """(document, text) of a TOML file; ``error_class`` names the file as ``what`` when it
+    cannot be read or parsed."""
     try:
         text = path.read_text()
     except OSError as error:
-        raise MaterialFileError(f"material file {str(path)!r} cannot be read: {error.strerror}") from None
+        raise error_class(f"{what} {str(path)!r} cannot be read: {error.strerror}") from None
     try:
-        document = tomllib.loads(text)
+        return tomllib.loads(text), text
     except tomllib.TOMLDecodeError as error:
-        raise MaterialFileError(f"material file {str(path)!r} is not valid TOML: {error}") from None
+        raise error_class(f"{what} {str(path)!r} is not valid TOML: {error}") from None
+
+
+def load_material(path):
+    """The material described by the TOML file at ``path`` (module docstring)."""
+    path = Path(path)
+    document = read_toml(path, "material file", MaterialFileError)[0]
     extra = sorted(set(document) - {"material"})
     if "material" not in document:
         raise MaterialFileError(f"material file {str(path)!r} has no [material] table (found: {', '.join(extra) or 'nothing'})")

@@ -1,7 +1,7 @@
 """Component discovery through entry points, for built-ins and plugins alike.
 
 Each kind of component has one entry-point group (``meshfree.kernels``, ``meshfree.basis``,
-``meshfree.materials``, ``meshfree.eos``, ``meshfree.boundaries``, ``meshfree.smoothers``,
+``meshfree.materials``, ``meshfree.eos``, ``meshfree.geometries``, ``meshfree.boundaries``, ``meshfree.smoothers``,
 ``meshfree.viscosities``, ``meshfree.formulations``) and one abstract base (`GROUPS`). Every
 name a user types (a command-line choice, a material file's ``kind``) is resolved here. meshfree registers its own components through the same groups, so
 the plugin path runs every time. A plugin that fails to load, is registered twice or is not
@@ -33,6 +33,7 @@ GROUPS: dict[str, tuple[str, str]] = {
     "basis": ("meshfree.basis", "meshfree.basis:BasisBuilder"),
     "material": ("meshfree.materials", "meshfree.materials:Material"),
     "eos": ("meshfree.eos", "meshfree.eos:EOS"),
+    "geometry": ("meshfree.geometries", "meshfree.geometry:Geometry"),
     "boundary": ("meshfree.boundaries", "meshfree.boundaries:Boundary"),
     "smoother": ("meshfree.smoothers", "meshfree.smoothers:Smoother"),
     "viscosity": ("meshfree.viscosities", "meshfree.dissipation:ArtificialViscosity"),

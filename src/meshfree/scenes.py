@@ -1,0 +1,322 @@
+"""Scene files: any simulation described in TOML, built from registered components.
+
+A scene names every component as it is registered (``meshfree info`` lists them) with
+``kind = "..."``; the table's other keys are the constructor's arguments, in SI units. A
+table inside a component's table is a component too: with a ``kind`` it is looked up in the
+registry of the kind the parameter takes (``artificial_viscosity = {kind = "compression"}``),
+without one it builds the parameter's own class (``[formulation.hourglass]``). Plugin
+components work in scenes unchanged. A scene builds exactly what it names.
+
+Top-level keys and tables::
+
+    end_time = 100e-6                 # [s]; `meshfree run --end-time` overrides it
+    [geometry]   kind = "axisymmetric"   (planar takes dimension = 1, 2 or 3)
+    [body]       the particles (below)
+    [basis]      kind = "msph", kernel = "revised_gaussian" (or a [basis.kernel] table)
+    [formulation]  kind = "variational_solid" ...
+    [[boundaries]] kind = "symmetry_axis" ... (one table per boundary, in order)
+    [smoother]   kind = "conservative_smoothing" ... (optional)
+    [time_step]  number = 0.2 ... (`CourantTimeStep`; optional)
+    [output]     vtk_every = 10e-6, vtk_revolve = false (optional)
+
+The body is a lattice filling the box ``lower``-``upper`` (one value per coordinate, e.g.
+(R, Z) for an axisymmetric body) with the given ``spacing``, or with ``particles`` along the
+first coordinate and the same spacing, as near as fits, along the others. Each particle's
+volume is the geometry's tributary volume (rings in axisymmetric geometry). Its keys:
+
+- ``lower``, ``upper``, and ``spacing`` or ``particles``;
+- ``smoothing_ratio``: h / spacing (first coordinate's spacing);
+- ``material``: a material table (as in a material file), or ``material_file``: the path of
+  a material file, relative to the scene file;
+- ``density``: the initial density (default the EOS's reference density);
+- ``velocity``: a uniform initial velocity, one value per coordinate, or ``radial_velocity``:
+  a velocity along R, zero on the axis (radial and axisymmetric geometries);
+- any other state field with a uniform initial value (``specific_energy``, ``temperature``).
+
+A mistake names the key, its line in the file, and what is allowed (`SceneError`).
+"""
+
+from __future__ import annotations
+
+import re
+import types
+import typing
+from pathlib import Path
+
+import attrs
+import numpy as np
+
+from . import plugins
+from .material_files import MaterialFileError, load_material, material_from_table, read_toml
+from .particles import FIELD_KINDS
+
+__all__ = ["SceneError", "Scene", "load_scene"]
+
+TOP_LEVEL = {"end_time", "geometry", "body", "basis", "formulation", "boundaries", "smoother", "time_step", "output"}
+BODY_KEYS = {"lower", "upper", "spacing", "particles", "smoothing_ratio", "material", "material_file", "density",
+             "velocity", "radial_velocity"}
+OUTPUT_KEYS = {"vtk_every", "vtk_revolve"}
+
+
+class SceneError(ValueError):
+    """A scene file that cannot be built: the message names the key, its line and what is allowed."""
+
+
+class _Lines:
+    """Where each key of a TOML text is: (table path, key) -> line number. Table paths are
+    dotted (``formulation.hourglass``), arrays of tables indexed (``boundaries[1]``)."""
+
+    def __init__(self, text: str):
+        self.lines: dict[tuple[str, str], int] = {}
+        self.tables: dict[str, int] = {}
+        counts: dict[str, int] = {}
+        current = ""
+        for number, line in enumerate(text.splitlines(), start=1):
+            stripped = line.split("#", 1)[0].strip()
+            if match := re.fullmatch(r"\[\[\s*([\w.]+)\s*\]\]", stripped):
+                name = match.group(1)
+                counts[name] = counts.get(name, -1) + 1
+                current = f"{name}[{counts[name]}]"
+                self.tables[current] = number
+            elif match := re.fullmatch(r"\[\s*([\w.]+)\s*\]", stripped):
+                current = self._indexed(match.group(1), counts)
+                self.tables[current] = number
+            elif match := re.match(r"([\w\"-]+)\s*=", stripped):
+                self.lines.setdefault((current, match.group(1).strip('"')), number)
+
+    @staticmethod
+    def _indexed(name, counts):
+        head, _, rest = name.partition(".")
+        if head in counts:  # a table inside the latest element of an array of tables
+            return f"{head}[{counts[head]}]" + (f".{rest}" if rest else "")
+        return name
+
+    def at(self, path: str, key: str | None = None) -> str:
+        if key is not None and (path, key) in self.lines:
+            return f"line {self.lines[(path, key)]}"
+        if key is not None and "." in path:  # an inline table: the line of its key in the parent
+            parent, _, child = path.rpartition(".")
+            if (parent, child) in self.lines:
+                return f"line {self.lines[(parent, child)]}"
+        if path in self.tables:
+            return f"line {self.tables[path]}"
+        return "the file"
+
+
+@attrs.frozen
+class Scene:
+    """A built scene: the `Simulation`, its end time and its outputs' settings."""
+
+    simulation: object
+    end_time: float
+    vtk_every: float | None
+    vtk_revolve: bool
+    source: dict
+
+
+def load_scene(path, *, failure_directory=".") -> Scene:
+    """Read and build the scene file at ``path`` (module docstring)."""
+    path = Path(path)
+    document, text = read_toml(path, "scene file", SceneError)
+    return _Builder(path, _Lines(text)).scene(document, failure_directory)
+
+
+class _Builder:
+    def __init__(self, path: Path, lines: _Lines):
+        self.path, self.lines = path, lines
+
+    def fail(self, table: str, key: str | None, message: str):
+        where = f"[{table}]" + (f".{key}" if key else "") if table else (key or "the scene")
+        place = self.lines.at(table, key)
+        prefix = self.path.name if place == "the file" else f"{self.path.name}, {place}"
+        raise SceneError(f"{prefix}: {where} {message}")
+
+    # ------------------------------------------------------------------ the scene
+    def scene(self, document: dict, failure_directory) -> Scene:
+        from .simulation import ConfigurationError, Simulation
+
+        for key in document:
+            if key not in TOP_LEVEL:
+                self.fail("", key, f"is not a scene key; allowed: {', '.join(sorted(TOP_LEVEL))}")
+        for key in ("geometry", "body", "basis", "formulation"):
+            if key not in document:
+                self.fail("", None, f"needs a [{key}] table")
+        end_time = document.get("end_time")
+        if end_time is not None and not (isinstance(end_time, (int, float)) and np.isfinite(end_time) and end_time > 0):
+            self.fail("", "end_time", f"must be a positive time in seconds, got {end_time!r}")
+        geometry = self.component("geometry", document["geometry"], "geometry")
+        material, initial = self.body(document["body"], geometry)
+        basis = self.component("basis", document["basis"], "basis")
+        formulation = self.component("formulation", document["formulation"], "formulation")
+        boundaries = document.get("boundaries", [])
+        if not isinstance(boundaries, list):
+            self.fail("", "boundaries", "is a list of tables: write each as [[boundaries]]")
+        boundaries = [self.component("boundary", table, f"boundaries[{k}]") for k, table in enumerate(boundaries)]
+        smoother = self.component("smoother", document["smoother"], "smoother") if "smoother" in document else None
+        extra = {}
+        if "time_step" in document:
+            from .timestepping import CourantTimeStep
+
+            extra["time_step"] = self.instance(CourantTimeStep, document["time_step"], "time_step")
+        output = document.get("output", {})
+        for key in output:
+            if key not in OUTPUT_KEYS:
+                self.fail("output", key, f"is not an output setting; allowed: {', '.join(sorted(OUTPUT_KEYS))}")
+        vtk_every = output.get("vtk_every")
+        if vtk_every is not None and not (isinstance(vtk_every, (int, float)) and vtk_every > 0):
+            self.fail("output", "vtk_every", f"must be a positive time in seconds, got {vtk_every!r}")
+        try:
+            simulation = Simulation(initial=initial, geometry=geometry, basis=basis, material=material,
+                                    formulation=formulation, boundaries=boundaries, smoother=smoother,
+                                    failure_directory=failure_directory, **extra)
+        except ConfigurationError as error:
+            raise SceneError(f"{self.path.name}: the scene's components do not fit together: {error}") from None
+        return Scene(simulation=simulation, end_time=end_time, vtk_every=vtk_every,
+                     vtk_revolve=bool(output.get("vtk_revolve", False)), source=document)
+
+    def body(self, table, geometry):
+        if not isinstance(table, dict):
+            self.fail("", "body", "must be a table")
+        for key in table:
+            if key not in BODY_KEYS and key not in FIELD_KINDS:
+                self.fail("body", key, f"is not a body key; allowed: {', '.join(sorted(BODY_KEYS))} and uniform "
+                                       f"initial values of state fields ({', '.join(sorted(FIELD_KINDS))})")
+        dim = geometry.dim
+        lower, upper = self.vector(table, "lower", dim), self.vector(table, "upper", dim)
+        if not np.all(upper > lower):
+            self.fail("body", "upper", f"must exceed lower along every coordinate; got lower {lower.tolist()}, "
+                                       f"upper {upper.tolist()}")
+        if ("spacing" in table) == ("particles" in table):
+            self.fail("body", None, "needs exactly one of spacing (m) and particles (along the first coordinate)")
+        if "particles" in table:
+            count = table["particles"]
+            if not (isinstance(count, int) and count >= 3):
+                self.fail("body", "particles", f"must be an integer of at least 3, got {count!r}")
+            spacing = (upper[0] - lower[0]) / (count - 1)
+        else:
+            spacing = table["spacing"]
+            if not (isinstance(spacing, (int, float)) and spacing > 0):
+                self.fail("body", "spacing", f"must be a positive length in metres, got {spacing!r}")
+        axes = [np.linspace(lo, hi, int(round((hi - lo) / spacing)) + 1) for lo, hi in zip(lower, upper)]
+        if any(axis.size < 2 for axis in axes):
+            self.fail("body", "spacing", f"{spacing!r} m leaves fewer than two particles along a coordinate")
+        points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
+        spacings = tuple(axis[1] - axis[0] for axis in axes)
+        volumes = geometry.lattice_volumes(points, spacings if dim > 1 else spacings[0], lower, upper)
+        material = self.material(table)
+        density = table.get("density", getattr(getattr(material, "eos", None), "reference_density", None))
+        if not (isinstance(density, (int, float)) and density > 0):
+            self.fail("body", "density", f"must be a positive density in kg/m^3 (the EOS gives none), got {density!r}")
+        ratio = table.get("smoothing_ratio", 1.5)
+        if not (isinstance(ratio, (int, float)) and ratio > 0):
+            self.fail("body", "smoothing_ratio", f"must be a positive h / spacing, got {ratio!r}")
+        n = points.shape[0]
+        initial = {"position": points, "mass": density * volumes, "density": np.full(n, float(density)),
+                   "smoothing_length": ratio * spacings[0], **material.internal_fields}
+        if "velocity" in table and "radial_velocity" in table:
+            self.fail("body", "radial_velocity", "and velocity both set the velocity; give one")
+        if "radial_velocity" in table:
+            if geometry.radial_axis is None:
+                self.fail("body", "radial_velocity", f"needs a radial axis; {geometry.name} geometry has none")
+            velocity = np.zeros((n, dim))
+            axis = geometry.radial_axis
+            velocity[:, axis] = np.where(points[:, axis] > 0.0, float(table["radial_velocity"]), 0.0)
+            initial["velocity"] = velocity
+        else:
+            initial["velocity"] = np.broadcast_to(self.vector(table, "velocity", dim, default=0.0), (n, dim)).copy()
+        for key, value in table.items():
+            if key in FIELD_KINDS and key not in ("velocity", "density"):
+                if not isinstance(value, (int, float)):
+                    self.fail("body", key, f"is a uniform initial value (a number), got {value!r}")
+                initial[key] = float(value)
+        return material, initial
+
+    def material(self, table):
+        if ("material" in table) == ("material_file" in table):
+            self.fail("body", None, "needs exactly one of a [body.material] table and material_file")
+        try:
+            if "material_file" in table:
+                return load_material(self.path.parent / table["material_file"])
+            return material_from_table(table["material"], "[body.material]")
+        except MaterialFileError as error:
+            key = "material_file" if "material_file" in table else "material"
+            raise SceneError(f"{self.path.name}, {self.lines.at('body', key)}: {error}") from None
+
+    def vector(self, table, key, dim, default=None):
+        value = table.get(key, default)
+        if value is None:
+            self.fail("body", key, f"is missing: {dim} value(s), one per coordinate")
+        array = np.asarray(value, dtype=float) if isinstance(value, (list, int, float)) else None
+        if array is None or not (array.ndim == 0 or array.shape == (dim,)) or not np.all(np.isfinite(array)):
+            self.fail("body", key, f"takes {dim} number(s), one per coordinate, got {value!r}")
+        return np.broadcast_to(array, (dim,)).astype(float)
+
+    # ------------------------------------------------------------------ components
+    def component(self, kind: str, table, where: str):
+        """The component registered as ``table["kind"]`` in ``kind``'s group (a bare string
+        is a kind with no parameters)."""
+        if isinstance(table, str):
+            table = {"kind": table}
+        if not isinstance(table, dict):
+            self.fail(where, None, f"must be a table with a 'kind', got {table!r}")
+        found = plugins.available(kind)
+        if "kind" not in table:
+            self.fail(where, None, f"needs a 'kind'; registered {kind} kinds: {', '.join(sorted(found))}")
+        if table["kind"] not in found:
+            self.fail(where, "kind", f"= {table['kind']!r} is not a registered {kind}; registered: "
+                                     f"{', '.join(sorted(found))}")
+        return self.instance(found[table["kind"]], {k: v for k, v in table.items() if k != "kind"}, where)
+
+    def instance(self, cls, table, where: str):
+        """``cls`` from the table's keys, nested tables built as components of the type each
+        parameter takes."""
+        if not isinstance(table, dict):
+            self.fail(where, None, f"must be a table of {cls.__name__}'s parameters, got {table!r}")
+        try:
+            resolved = attrs.resolve_types(cls)
+        except Exception:  # an annotation that cannot be evaluated: take the values as they are
+            resolved = cls
+        fields = {field.alias or field.name: field for field in attrs.fields(resolved) if field.init}
+        arguments = {}
+        for key, value in table.items():
+            if key not in fields:
+                self.fail(where, key, f"is not a parameter of {cls.__name__}; allowed: {', '.join(fields) or 'none'}")
+            kind = self._registered_kind(fields[key].type)
+            if isinstance(value, dict) or (isinstance(value, str) and kind is not None):
+                arguments[key] = self.nested(fields[key].type, kind, value, f"{where}.{key}")
+            else:
+                arguments[key] = value
+        try:
+            return cls(**arguments)
+        except (TypeError, ValueError) as error:
+            self.fail(where, None, f"({cls.__name__}): {error}")
+
+    @staticmethod
+    def _classes(annotation) -> list:
+        """The classes a parameter's annotation allows (the members of a union)."""
+        if isinstance(annotation, types.UnionType) or typing.get_origin(annotation) is typing.Union:
+            candidates = typing.get_args(annotation)
+        else:
+            candidates = (annotation,)
+        return [candidate for candidate in candidates if isinstance(candidate, type) and candidate is not type(None)]
+
+    def _registered_kind(self, annotation):
+        """The registry kind whose base class a parameter's annotation allows, or None."""
+        for kind in plugins.GROUPS:
+            base = plugins._base_class(kind)
+            if any(issubclass(candidate, base) for candidate in self._classes(annotation)):
+                return kind
+        return None
+
+    def nested(self, annotation, kind, value, where):
+        candidates = self._classes(annotation)
+        if isinstance(value, str) or "kind" in value:
+            if kind is None:
+                self.fail(where, "kind", f"names a registered component, but the parameter takes "
+                                         f"{', '.join(c.__name__ for c in candidates) or 'a value'}")
+            return self.component(kind, value, where)
+        concrete = [c for c in candidates if attrs.has(c) and not getattr(c, "__abstractmethods__", None)]
+        if len(concrete) != 1:
+            names = ", ".join(c.__name__ for c in candidates) or "a value, not a table"
+            self.fail(where, None, f"needs a 'kind': the parameter takes {names}")
+        return self.instance(concrete[0], value, where)

@@ -1,0 +1,114 @@
+"""Scene files: the example scenes run from `meshfree run`, the presets build the same
+objects, and a bad scene names the key, its line and what is allowed."""
+
+from __future__ import annotations
+
+import json
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+
+from meshfree.cli import main
+from meshfree.problems import noh, taylor
+from meshfree.scenes import SceneError, load_scene
+
+SCENES = Path(__file__).resolve().parents[1] / "examples" / "scenes"
+
+
+@pytest.mark.parametrize("name, preset", [("noh", noh.build), ("taylor_test7", taylor.build)])
+def test_a_preset_and_its_scene_file_build_the_same_simulation(name, preset):
+    scene, built = load_scene(SCENES / f"{name}.toml").simulation, preset()
+    for role in ("geometry", "basis", "material", "formulation", "boundaries", "smoother", "time_step"):
+        assert getattr(scene, role) == getattr(built, role), role
+    assert set(scene.state.arrays) == set(built.state.arrays)
+    steps = 20
+    scene.run(1.0, max_steps=steps, progress=False)
+    built.run(1.0, max_steps=steps, progress=False)
+    for field, values in built.state.arrays.items():
+        assert np.array_equal(scene.state.arrays[field], values), field
+
+
+@pytest.mark.parametrize("name, end_time, outputs", [("noh", "0.2", 3), ("taylor_test7", "20e-6", 3),
+                                                      ("planar_impact", "10e-6", 3), ("elastic_bar", "5e-6", 3)])
+def test_each_example_scene_runs_and_its_paraview_series_reads_back(name, end_time, outputs, tmp_path):
+    assert main(["run", str(SCENES / f"{name}.toml"), "--end-time", end_time, "--quiet", "--output", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "finished" and summary["warnings"] == []
+    assert summary["end_time"] == pytest.approx(float(end_time))
+    collection = ElementTree.parse(tmp_path / "vtk" / "particles.pvd").getroot()
+    files = [tmp_path / "vtk" / entry.get("file") for entry in collection.iter("DataSet")]
+    assert len(files) == outputs
+    final = np.load(tmp_path / "final_state.npz")
+    mesh = meshio.read(files[-1])
+    copies = mesh.points.shape[0] // final["mass"].size  # the rod is revolved
+    assert mesh.points.shape[0] == copies * final["mass"].size and copies in (1, 24)
+    for field in final.files:
+        if field not in ("time", "step", "dim", "position"):
+            assert field in mesh.point_data or f"{field}_RZtheta" in mesh.point_data, field
+    np.testing.assert_array_equal(mesh.point_data["density"][::copies], final["density"])
+
+
+def _scene(tmp_path, text, name="bad.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+BASE = """end_time = 1e-6
+[geometry]
+kind = "planar"
+dimension = 2
+[body]
+lower = [0.0, 0.0]
+upper = [1e-3, 2e-3]
+spacing = 0.25e-3
+velocity = [0.0, -10.0]
+material_file = "steel.toml"
+[basis]
+kind = "msph"
+kernel = "revised_gaussian"
+[formulation]
+kind = "variational_solid"
+[[boundaries]]
+kind = "penalty_anvil"
+"""
+
+
+@pytest.fixture
+def steel(tmp_path):
+    (tmp_path / "steel.toml").write_text((SCENES.parent / "materials" / "steel_4340_low_strength.toml").read_text())
+
+
+@pytest.mark.parametrize("change, message", [
+    (("[basis]", "[basis]\nsmoothing = 2.0"), "bad.toml, line 12: [basis].smoothing is not a parameter of MSPH; allowed:"),
+    (('kind = "variational_solid"', 'kind = "variational"'), "bad.toml, line 15: [formulation].kind = 'variational' is "
+                                                            "not a registered formulation; registered: total_lagrangian,"),
+    (('kernel = "revised_gaussian"', 'kernel = "gauss"'), "line 13: [basis.kernel].kind = 'gauss' is not a registered "
+                                                          "kernel; registered: cubic_spline"),
+    (("end_time = 1e-6", "end_time = 1e-6\nduration = 2.0"), "bad.toml, line 2: duration is not a scene key; allowed:"),
+    (("upper = [1e-3, 2e-3]", "upper = [1e-3]"), "line 7: [body].upper takes 2 number(s), one per coordinate, got [0.001]"),
+    (('kind = "penalty_anvil"', 'kind = "penalty_anvil"\nstiffness = 100.0'), "[boundaries[0]] (PenaltyAnvil): 'stiffness'"),
+    (("[formulation]", "[formulation.hourglass]\ncoefficient = -1.0\n[formulation]"), "HourglassViscosity"),
+    (("spacing = 0.25e-3", "spacing = 0.25e-3\ncolour = 1"), "line 9: [body].colour is not a body key; allowed:"),
+    (('material_file = "steel.toml"', 'material_file = "missing.toml"'), "line 10: material file"),
+    (("[basis]\nkind = \"msph\"\nkernel = \"revised_gaussian\"\n", ""), "bad.toml: the scene needs a [basis] table"),
+])
+def test_a_bad_scene_names_the_key_its_line_and_what_is_allowed(tmp_path, steel, change, message):
+    old, new = change
+    assert old in BASE
+    with pytest.raises(SceneError) as error:
+        load_scene(_scene(tmp_path, BASE.replace(old, new, 1)))
+    assert message in str(error.value)
+
+
+def test_the_base_scene_builds_and_a_bad_one_exits_2_from_the_command(tmp_path, steel, capsys):
+    assert load_scene(_scene(tmp_path, BASE)).simulation.state.particle_count == 5 * 9
+    path = _scene(tmp_path, BASE.replace('kind = "msph"', 'kind = "rbf"'))
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", str(path), "--quiet", "--output", str(tmp_path / "out")])
+    assert exit_.value.code == 2
+    assert "[basis].kind = 'rbf' is not a registered basis; registered: cspm, msph, sph" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
