@@ -2,7 +2,7 @@
 
 Everything here is kernel-agnostic (the kernel enters as per-pair profile values), so these
 functions compile once and are cached on disk by numba. Each loop runs in parallel over
-particles. Notation follows ``spec/implementer-notes.md`` section 1: for particle ``i`` and
+particles. Notation (Batra & Zhang 2008, section 2, with the monomials scaled by h): for particle ``i`` and
 neighbour ``j``, ``xi = (x_j - x_i) / h_i`` is the scaled Taylor increment and ``q = |xi|``.
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 @numba.njit(cache=True)
 def second_derivative_axes(dim):
     """Axis pairs (a, b) of the second-derivative unknowns: squares first, then mixed terms
-    (2-D: RR, ZZ, RZ; 3-D: xx, yy, zz, xy, yz, zx), implementer-notes sections 1.3-1.4."""
+    (2-D: RR, ZZ, RZ; 3-D: xx, yy, zz, xy, yz, zx) among the unknowns of eq. 2.3."""
     count = dim * (dim + 1) // 2
     axes = np.empty((count, 2), dtype=np.int64)
     for a in range(dim):
@@ -73,7 +73,7 @@ def _weight_functions(xi, q, w, dw_over_q, d2w, order, axes, psi):
 
 @numba.njit(cache=True)
 def _monomials(xi, order, axes, monomial):
-    """Scaled Taylor monomials P: 1, xi_a, xi_a**2 / 2, xi_a xi_b (implementer-notes 1.3)."""
+    """Scaled Taylor monomials P: 1, xi_a, xi_a**2 / 2, xi_a xi_b (the Taylor series of eq. 2.1, scaled by h)."""
     dim = xi.size
     monomial[0] = 1.0
     if order >= 1:

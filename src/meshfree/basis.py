@@ -3,7 +3,7 @@
 A builder turns a particle cloud (points, volumes, smoothing lengths) into `Operators`: sparse
 shape functions, one row per derivative unknown, built once and applied to any number of
 fields. The Taylor-corrected builders solve ``B F = T`` per particle (Batra & Zhang 2008,
-eqs. 2.1-2.6; ``spec/msph-method.md``):
+eqs. 2.1-2.6):
 
 - `MSPH` keeps Taylor terms through second order (3x3 in 1-D, 6x6 in 2-D, 10x10 in 3-D) and
   reproduces quadratic fields exactly: value, gradient and Hessian.
@@ -15,7 +15,7 @@ eqs. 2.1-2.6; ``spec/msph-method.md``):
 
 Kernel derivatives are taken at the field point ``x_i`` and the kernel uses the field
 point's smoothing length ``h_i``. The monomials are scaled by ``h`` and the kernel-derivative
-rows by ``h**|alpha|`` (implementer-notes section 1.5), which leaves ``F`` unchanged and keeps
+rows by ``h**|alpha|`` (a scaling of eq. 2.6's rows and columns), which leaves ``F`` unchanged and keeps
 the condition number of ``B`` of order 1-100 on usual clouds.
 
 Examples

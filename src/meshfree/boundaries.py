@@ -58,7 +58,8 @@ class SymmetryAxis(Boundary):
 
     With ``mirror=True`` the particles within one support of the axis are mirrored to
     ``-R`` for every derivative (scalars even, U_R odd), so that supports at the axis are
-    full and symmetric (implementer-notes 3.11, an option the paper does not use). Off by
+    full and symmetric (an option the paper does not use; docs/noh.md says why the Noh scene
+    needs it). Off by
     default.
     """
 
@@ -82,7 +83,7 @@ class SymmetryAxis(Boundary):
 def surface_normals(state, derivatives, geometry, threshold: float = 0.25):
     """Outward unit normals of the free-surface particles and the mask of those particles.
 
-    The colour gradient ``c_i = -sum_j V_j grad_i W_ij`` (implementer-notes 3.10) vanishes
+    The colour gradient ``c_i = -sum_j V_j grad_i W_ij`` (the SPH gradient of the constant 1) vanishes
     inside a full support and points out of the body near its surface. A particle is on the
     surface where ``h |c_i|`` exceeds ``threshold`` (0.54 on a flat surface of the paper's
     lattice, 0.37 one spacing inside, 0.10 two spacings inside) and no neighbour lies more
@@ -111,7 +112,7 @@ def surface_normals(state, derivatives, geometry, threshold: float = 0.25):
 
 @frozen(kw_only=True)
 class TractionFree(Boundary):
-    """Traction-free surfaces (Batra & Zhang 2008, section 3; implementer-notes 3.10).
+    """Traction-free surfaces (Batra & Zhang 2008, section 3).
 
     Surface particles and their outward normals n are found at every step from the current
     positions (`surface_normals`); on the copy of the stress used for its divergence, the
@@ -157,7 +158,7 @@ def _finite(instance, attribute, value):
 @frozen(kw_only=True)
 class RigidAnvil(Boundary):
     """A rigid, smooth, immovable plane ``x_axis = position`` below the body
-    (Batra & Zhang 2008, section 3; implementer-notes 3.10).
+    (Batra & Zhang 2008, section 3).
 
     Particles on it are in contact: their velocity along ``axis`` is zero, and the shear
     stress on the plane vanishes (no friction). A contact particle whose normal stress turns

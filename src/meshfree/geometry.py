@@ -12,7 +12,7 @@ others (a ring of radius R in `Axisymmetric` has volume ``2 pi R A``).
 
 **Particles on the axis.** A ring volume ``2 pi R A`` vanishes at ``R = 0``. The tributary
 volumes used here give each lattice particle the volume of the annulus (or shell) between
-the midpoints to its neighbours (implementer-notes 3.11): ``pi [min(R + D/2, R_o)**2 -
+the midpoints to its neighbours: ``pi [min(R + D/2, R_o)**2 -
 max(R - D/2, 0)**2]`` per unit length, so the axis particle is a disc of radius ``D/2`` and the
 outermost particle's annulus ends at the outer surface. These volumes sum exactly to the
 volume of the body, so the masses ``m = rho_0 V`` conserve the body's mass exactly.

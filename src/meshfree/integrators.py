@@ -68,8 +68,9 @@ class Integrator(abc.ABC):
 
 @define(kw_only=True)
 class CentralDifference(Integrator):
-    """The central-difference (leapfrog) method of the paper (Batra & Zhang 2008, section 3;
-    implementer-notes 3.8): velocities at half steps, everything else at whole steps.
+    """The central-difference (leapfrog) method with which the paper integrates eqs. 3.1-3.4
+    in time (Batra & Zhang 2008, section 3): velocities at half steps, everything else at
+    whole steps.
 
         U^{n+1/2} = U^{n-1/2} + (dt^{n-1/2} + dt^{n+1/2}) / 2 a^n   (dt^{-1/2} = 0 at start)
         x^{n+1}   = x^n + dt^{n+1/2} U^{n+1/2}

@@ -176,7 +176,7 @@ class RevisedGaussian(Kernel):
 
     ``w(q) = exp(-q**2) - exp(-4)`` for ``q < 2``. The constant shift makes the kernel
     continuous at the edge of its support; its slope there is not zero.
-    Normalisations: closed forms of ``spec/implementer-notes.md`` section 2
+    Normalisations: the integral of ``w`` over the line, plane or space, in closed form
     (2-D: ``1 / (pi (1 - 5 exp(-4)))`` = 1.10081 / pi, the paper's constant).
     """
 
