@@ -10,10 +10,12 @@ Batra & Zhang (2008), with the CSPM and SPH bases beside it.
 from importlib.metadata import PackageNotFoundError, version
 
 from . import (
+    accounts,
     balance,
     basis,
     boundaries,
     callbacks,
+    checkpoints,
     dissipation,
     eos,
     formulations,
@@ -23,8 +25,10 @@ from . import (
     material_files,
     materials,
     neighbors,
+    output,
     particles,
     plugins,
+    scenes,
     setups,
     smoothers,
     timestepping,
@@ -38,10 +42,12 @@ except PackageNotFoundError:  # Running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 __all__ = [
+    "accounts",
     "balance",
     "basis",
     "boundaries",
     "callbacks",
+    "checkpoints",
     "dissipation",
     "eos",
     "formulations",
@@ -51,8 +57,10 @@ __all__ = [
     "material_files",
     "materials",
     "neighbors",
+    "output",
     "particles",
     "plugins",
+    "scenes",
     "setups",
     "smoothers",
     "timestepping",

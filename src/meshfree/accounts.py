@@ -15,7 +15,7 @@ from __future__ import annotations
 
 __all__ = ["ENERGY_ERROR_LIMIT", "MASS_ERROR_LIMIT", "accounts", "warnings_of"]
 
-#: Largest |energy error| that a summary accepts without a warning.
+#: Largest magnitude of the energy error that a summary accepts without a warning.
 ENERGY_ERROR_LIMIT = 0.01
 #: Largest relative change of the total mass that a summary accepts without a warning.
 MASS_ERROR_LIMIT = 1e-12

@@ -123,7 +123,7 @@ class Operators:
     #: Particles whose shape functions came from the fallback builder (opt-in).
     fallback_particles: np.ndarray = field(factory=lambda: np.empty(0, dtype=np.int64), repr=_array_repr)
     fallback_basis: str | None = None
-    #: Per pair: q = |x_j - x_i| / h_i and the kernel profile w(q) and dw/dq, kept so that
+    #: Per pair: ``q = |x_j - x_i| / h_i`` and the kernel profile w(q) and dw/dq, kept so that
     #: kernel sums over the same pairs (averages, colour gradients) need no second evaluation.
     pair_q: np.ndarray | None = field(default=None, repr=_array_repr)
     pair_w: np.ndarray | None = field(default=None, repr=_array_repr)

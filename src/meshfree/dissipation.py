@@ -131,7 +131,7 @@ class CompressionViscosity(ArtificialViscosity):
 @frozen(kw_only=True)
 class ArtificialHeatConduction:
     """Artificial heat conduction, the remedy for wall heating that the paper names (Noh 1987;
-    Price 2008, eq. 28, in continuum form).
+    Price 2008, eq. 28, in continuum form)::
 
         de/dt += div(kappa grad e) / rho,   kappa = alpha_u rho h v_sig,
         v_sig = sqrt(h |grad P| / rho)
@@ -180,7 +180,7 @@ def bulk_viscous_pressure(density, sound_speed, smoothing_length, divergence, li
 @frozen(kw_only=True)
 class HourglassViscosity:
     """Viscous control of the modes that a particle's gradient does not see
-    (`meshfree.formulations.variational`): the Rayleigh dissipation function
+    (`meshfree.formulations.variational`): the Rayleigh dissipation function::
 
         D = 1/2 sum_i V0_i mu_i sum_j w_ij |Fdot_i X_ij - v_ij|^2 / |X_ij|^2,
         mu_i = coefficient * rho_i c_i h_i,

@@ -69,8 +69,9 @@ class Integrator(abc.ABC):
 @define(kw_only=True)
 class CentralDifference(Integrator):
     """The central-difference (leapfrog) method with which the paper integrates eqs. 3.1-3.4
-    in time (Batra & Zhang 2008, section 3): velocities at half steps, everything else at
-    whole steps.
+    in time (Batra & Zhang 2008, section 3).
+
+    Velocities at half steps, everything else at whole steps::
 
         U^{n+1/2} = U^{n-1/2} + (dt^{n-1/2} + dt^{n+1/2}) / 2 a^n   (dt^{-1/2} = 0 at start)
         x^{n+1}   = x^n + dt^{n+1/2} U^{n+1/2}
@@ -107,7 +108,7 @@ class CentralDifference(Integrator):
 
 
 def kinetic_energy(state, half_step: float = 0.0) -> float:
-    """sum 1/2 m |U + half_step a|^2 [J] (half_step = 0: of the stored velocities)."""
+    """``sum 1/2 m |U + half_step a|^2`` [J] (half_step = 0: of the stored velocities)."""
     acceleration = state.acceleration if half_step else state.velocity
     return _kinetic_energy(state.mass, state.velocity, acceleration, half_step)
 

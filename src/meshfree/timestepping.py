@@ -11,7 +11,7 @@ __all__ = ["CourantTimeStep"]
 
 @frozen(kw_only=True)
 class CourantTimeStep:
-    """dt = C min_i h_i / (c_i + |U_i|) (Batra & Zhang 2008, eq. 3.22; C = 0.2 there).
+    """``dt = C min_i h_i / (c_i + |U_i|)`` (Batra & Zhang 2008, eq. 3.22; C = 0.2 there).
 
     ``maximum`` caps dt (useful while the gas is still cold and at rest).
     ``compression_number`` (off by default, the paper's rule alone) adds the limit
@@ -52,7 +52,7 @@ class CourantTimeStep:
 
 @numba.njit(cache=True, parallel=True)
 def _smallest_crossing_time(smoothing_length, sound_speed, velocity):
-    """min_i h_i / (c_i + |U_i|) over the particles with a signal (inf if none has one)."""
+    """``min_i h_i / (c_i + |U_i|)`` over the particles with a signal (inf if none has one)."""
     smallest = np.inf
     for i in numba.prange(smoothing_length.size):
         speed2 = 0.0

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
-GUIDES = sorted(DOCS.glob("add-a-*.md"))
+GUIDES = sorted(DOCS.glob("add-a-*.md")) + sorted(DOCS.glob("tutorial-*.md"))
 
 
 @pytest.mark.parametrize("guide", GUIDES, ids=[g.stem for g in GUIDES])
