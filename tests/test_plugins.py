@@ -115,3 +115,27 @@ def test_the_command_line_choices_are_the_registered_names():
     assert list(noh_options["kernel"].choices) == sorted(available("kernel"))
     assert list(noh_options["basis"].choices) == sorted(available("basis"))
     assert list(noh_options["viscosity"].choices) == sorted(available("viscosity")) + ["none"]
+
+
+def _every_registration():
+    from meshfree.plugins import GROUPS, registrations
+
+    return [pytest.param(entry, id=f"{kind}:{name}") for kind in sorted(GROUPS)
+            for name, entry in sorted(registrations(kind).items())]
+
+
+@pytest.mark.parametrize("entry", _every_registration())
+def test_every_installed_component_is_a_frozen_value_object_of_its_kind(entry):
+    """The contract of every registered component, plugins included: a concrete subclass of
+    its kind's base, an attrs class whose instances cannot be changed, with a docstring."""
+    import inspect
+
+    import attrs
+
+    from meshfree.plugins import _base_class
+
+    cls = entry.component
+    assert issubclass(cls, _base_class(entry.kind)) and not inspect.isabstract(cls)
+    assert attrs.has(cls) and cls.__setattr__ is not object.__setattr__
+    assert getattr(cls.__setattr__, "__name__", "") == "_frozen_setattrs"
+    assert (cls.__doc__ or "").strip(), f"{cls.__name__} has no docstring"
