@@ -112,3 +112,26 @@ def test_the_base_scene_builds_and_a_bad_one_exits_2_from_the_command(tmp_path, 
     assert exit_.value.code == 2
     assert "[basis].kind = 'rbf' is not a registered basis; registered: cspm, msph, sph" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_body_read_from_a_particle_file_is_the_lattice_it_was_written_from(tmp_path):
+    from meshfree.setups import rod_lattice
+
+    points, volumes, spacings = rod_lattice(3.7975e-3, 37.97e-3, 20)
+    np.savez(tmp_path / "rod.npz", position=points, volume=volumes)
+    text = (SCENES / "taylor_test7.toml").read_text()
+    text = text.replace('material_file = "../materials/', f'material_file = "{SCENES.parent}/materials/')
+    lattice = 'lower = [0.0, 0.0]                # (R, Z) [m]\nupper = [3.7975e-3, 37.97e-3]\nparticles = 20                    # along R; the same spacing along Z\nsmoothing_ratio = 1.5\n'
+    assert lattice in text
+    from_file = _scene(tmp_path, text.replace(lattice, f'particle_file = "rod.npz"\nsmoothing_length = {float(1.5 * spacings[0])!r}\n'),
+                       "from_file.toml")
+    built, expected = load_scene(from_file).simulation, load_scene(SCENES / "taylor_test7.toml").simulation
+    for field, values in expected.state.arrays.items():
+        assert np.array_equal(built.state.arrays[field], values), field
+    with pytest.raises(SceneError, match=r"\[body\].particle_file = .*missing.npz' cannot be read as a .npz file"):
+        load_scene(_scene(tmp_path, text.replace(lattice, 'particle_file = "missing.npz"\nsmoothing_length = 1e-4\n'),
+                          "missing.toml"))
+    np.savez(tmp_path / "no_volume.npz", position=points)
+    with pytest.raises(SceneError, match=r"has no volume \(it holds position\)"):
+        load_scene(_scene(tmp_path, text.replace(lattice, 'particle_file = "no_volume.npz"\nsmoothing_length = 1e-4\n'),
+                          "no_volume.toml"))

@@ -22,10 +22,14 @@ Top-level keys and tables::
 The body is a lattice filling the box ``lower``-``upper`` (one value per coordinate, e.g.
 (R, Z) for an axisymmetric body) with the given ``spacing``, or with ``particles`` along the
 first coordinate and the same spacing, as near as fits, along the others. Each particle's
-volume is the geometry's tributary volume (rings in axisymmetric geometry). Its keys:
+volume is the geometry's tributary volume (rings in axisymmetric geometry). Or it is read
+from a ``particle_file``: a ``.npz`` file, relative to the scene, with ``position`` (n, d)
+and ``volume`` (n,) [m^d, rings in axisymmetric geometry], and optionally
+``smoothing_length`` (n,). Its keys:
 
-- ``lower``, ``upper``, and ``spacing`` or ``particles``;
-- ``smoothing_ratio``: h / spacing (first coordinate's spacing);
+- ``lower``, ``upper``, and ``spacing`` or ``particles``; or ``particle_file``;
+- ``smoothing_ratio``: h / spacing (first coordinate's spacing) of a lattice, or
+  ``smoothing_length`` [m] of a particle file without one;
 - ``material``: a material table (as in a material file), or ``material_file``: the path of
   a material file, relative to the scene file;
 - ``density``: the initial density (default the EOS's reference density);
@@ -53,8 +57,8 @@ from .particles import FIELD_KINDS
 __all__ = ["SceneError", "Scene", "load_scene"]
 
 TOP_LEVEL = {"end_time", "geometry", "body", "basis", "formulation", "boundaries", "smoother", "time_step", "output"}
-BODY_KEYS = {"lower", "upper", "spacing", "particles", "smoothing_ratio", "material", "material_file", "density",
-             "velocity", "radial_velocity"}
+BODY_KEYS = {"lower", "upper", "spacing", "particles", "smoothing_ratio", "particle_file", "smoothing_length",
+             "material", "material_file", "density", "velocity", "radial_velocity"}
 OUTPUT_KEYS = {"vtk_every", "vtk_revolve"}
 
 
@@ -182,6 +186,40 @@ class _Builder:
                 self.fail("body", key, f"is not a body key; allowed: {', '.join(sorted(BODY_KEYS))} and uniform "
                                        f"initial values of state fields ({', '.join(sorted(FIELD_KINDS))})")
         dim = geometry.dim
+        if "particle_file" in table:
+            points, volumes, smoothing_length = self.particle_file(table, dim)
+        else:
+            points, volumes, smoothing_length = self.lattice(table, geometry)
+        material = self.material(table)
+        density = table.get("density", getattr(getattr(material, "eos", None), "reference_density", None))
+        if not (isinstance(density, (int, float)) and density > 0):
+            self.fail("body", "density", f"must be a positive density in kg/m^3 (the EOS gives none), got {density!r}")
+        n = points.shape[0]
+        initial = {"position": points, "mass": density * volumes, "density": np.full(n, float(density)),
+                   "smoothing_length": smoothing_length, **material.internal_fields}
+        if "velocity" in table and "radial_velocity" in table:
+            self.fail("body", "radial_velocity", "and velocity both set the velocity; give one")
+        if "radial_velocity" in table:
+            if geometry.radial_axis is None:
+                self.fail("body", "radial_velocity", f"needs a radial axis; {geometry.name} geometry has none")
+            velocity = np.zeros((n, dim))
+            axis = geometry.radial_axis
+            velocity[:, axis] = np.where(points[:, axis] > 0.0, float(table["radial_velocity"]), 0.0)
+            initial["velocity"] = velocity
+        else:
+            initial["velocity"] = np.broadcast_to(self.vector(table, "velocity", dim, default=0.0), (n, dim)).copy()
+        for key, value in table.items():
+            if key in FIELD_KINDS and key not in ("velocity", "density", "smoothing_length"):
+                if not isinstance(value, (int, float)):
+                    self.fail("body", key, f"is a uniform initial value (a number), got {value!r}")
+                initial[key] = float(value)
+        return material, initial
+
+    def lattice(self, table, geometry):
+        """Points, tributary volumes and smoothing length of a lattice body."""
+        dim = geometry.dim
+        if "smoothing_length" in table:
+            self.fail("body", "smoothing_length", "belongs to a particle_file body; a lattice takes smoothing_ratio")
         lower, upper = self.vector(table, "lower", dim), self.vector(table, "upper", dim)
         if not np.all(upper > lower):
             self.fail("body", "upper", f"must exceed lower along every coordinate; got lower {lower.tolist()}, "
@@ -203,33 +241,43 @@ class _Builder:
         points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
         spacings = tuple(axis[1] - axis[0] for axis in axes)
         volumes = geometry.lattice_volumes(points, spacings if dim > 1 else spacings[0], lower, upper)
-        material = self.material(table)
-        density = table.get("density", getattr(getattr(material, "eos", None), "reference_density", None))
-        if not (isinstance(density, (int, float)) and density > 0):
-            self.fail("body", "density", f"must be a positive density in kg/m^3 (the EOS gives none), got {density!r}")
         ratio = table.get("smoothing_ratio", 1.5)
         if not (isinstance(ratio, (int, float)) and ratio > 0):
             self.fail("body", "smoothing_ratio", f"must be a positive h / spacing, got {ratio!r}")
-        n = points.shape[0]
-        initial = {"position": points, "mass": density * volumes, "density": np.full(n, float(density)),
-                   "smoothing_length": ratio * spacings[0], **material.internal_fields}
-        if "velocity" in table and "radial_velocity" in table:
-            self.fail("body", "radial_velocity", "and velocity both set the velocity; give one")
-        if "radial_velocity" in table:
-            if geometry.radial_axis is None:
-                self.fail("body", "radial_velocity", f"needs a radial axis; {geometry.name} geometry has none")
-            velocity = np.zeros((n, dim))
-            axis = geometry.radial_axis
-            velocity[:, axis] = np.where(points[:, axis] > 0.0, float(table["radial_velocity"]), 0.0)
-            initial["velocity"] = velocity
+        return points, volumes, ratio * spacings[0]
+
+    def particle_file(self, table, dim):
+        """Points, volumes and smoothing lengths of a body read from a .npz file."""
+        for key in ("lower", "upper", "spacing", "particles", "smoothing_ratio"):
+            if key in table:
+                self.fail("body", key, "belongs to a lattice; a body from a particle_file takes smoothing_length")
+        path = self.path.parent / str(table["particle_file"])
+        try:
+            with np.load(path) as data:
+                arrays = {name: data[name] for name in data.files}
+        except (OSError, ValueError) as error:
+            self.fail("body", "particle_file", f"= {str(path)!r} cannot be read as a .npz file ({error})")
+        missing = sorted({"position", "volume"} - set(arrays))
+        if missing:
+            self.fail("body", "particle_file", f"= {str(path)!r} has no {', '.join(missing)} (it holds "
+                                               f"{', '.join(sorted(arrays))})")
+        points, volumes = np.asarray(arrays["position"], float), np.asarray(arrays["volume"], float)
+        if points.ndim != 2 or points.shape[1] != dim or volumes.shape != (points.shape[0],):
+            self.fail("body", "particle_file", f"needs position (n, {dim}) and volume (n,), got {points.shape} and "
+                                               f"{volumes.shape}")
+        if not (np.all(np.isfinite(points)) and np.all(volumes > 0)):
+            self.fail("body", "particle_file", "needs finite positions and positive volumes")
+        if "smoothing_length" in arrays:
+            if "smoothing_length" in table:
+                self.fail("body", "smoothing_length", "is also in the particle file; give it in one place")
+            smoothing_length = np.asarray(arrays["smoothing_length"], float)
+        elif "smoothing_length" in table:
+            smoothing_length = table["smoothing_length"]
         else:
-            initial["velocity"] = np.broadcast_to(self.vector(table, "velocity", dim, default=0.0), (n, dim)).copy()
-        for key, value in table.items():
-            if key in FIELD_KINDS and key not in ("velocity", "density"):
-                if not isinstance(value, (int, float)):
-                    self.fail("body", key, f"is a uniform initial value (a number), got {value!r}")
-                initial[key] = float(value)
-        return material, initial
+            self.fail("body", None, "needs smoothing_length [m]: the particle file has none")
+        if not np.all(np.asarray(smoothing_length) > 0):
+            self.fail("body", "smoothing_length", f"must be positive, got {smoothing_length!r}")
+        return points, volumes, smoothing_length
 
     def material(self, table):
         if ("material" in table) == ("material_file" in table):
