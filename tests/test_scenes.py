@@ -135,3 +135,16 @@ def test_a_body_read_from_a_particle_file_is_the_lattice_it_was_written_from(tmp
     with pytest.raises(SceneError, match=r"has no volume \(it holds position\)"):
         load_scene(_scene(tmp_path, text.replace(lattice, 'particle_file = "no_volume.npz"\nsmoothing_length = 1e-4\n'),
                           "no_volume.toml"))
+
+
+def test_a_scene_stop_criterion_ends_the_run_and_is_named(tmp_path, steel):
+    text = BASE.replace("end_time = 1e-6", "end_time = 1e-3") + "[stop]\nkinetic_energy_below = { fraction = 0.9 }\n"
+    path = _scene(tmp_path, text, "stops.toml")
+    assert main(["run", str(path), "--quiet", "--output", str(tmp_path / "out")]) == 0
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["end_time"] < 1e-4 and "kinetic energy" in summary["stop_reason"]
+    with pytest.raises(SceneError, match=r"line \d+: \[stop\].energy_below is not a stop criterion; allowed: "
+                                         r"plastic_work_settled, kinetic_energy_below"):
+        load_scene(_scene(tmp_path, BASE + "[stop]\nenergy_below = { fraction = 0.9 }\n", "bad_stop.toml"))
+    with pytest.raises(SceneError, match=r"\[stop\].kinetic_energy_below \(KineticEnergyBelow\): fraction must be in"):
+        load_scene(_scene(tmp_path, BASE + "[stop]\nkinetic_energy_below = { fraction = 2.0 }\n", "bad_fraction.toml"))

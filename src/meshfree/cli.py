@@ -215,11 +215,12 @@ def _restart_checkpoint(arguments, output, scene):
     return checkpoint
 
 
-def _start(simulation, checkpoint, outputs, end_time, output) -> None:
-    """Continue from ``checkpoint`` (with the outputs' memory) or write the outputs' state at
-    time 0; refuse an end time that is not ahead. Nothing is written before the checks."""
+def _start(simulation, checkpoint, outputs, end_time, output, stop_when=None) -> None:
+    """Continue from ``checkpoint`` (with the outputs' and the stop criterion's memory) or
+    write the outputs' state at time 0; refuse an end time that is not ahead. Nothing is
+    written before the checks."""
     if checkpoint is not None:
-        simulation.restore(checkpoint, callbacks=outputs)
+        simulation.restore(checkpoint, callbacks=outputs, stop_when=stop_when)
     if not simulation.state.time < end_time < np.inf:
         after = "0" if checkpoint is None else f"the checkpoint's t = {simulation.state.time!r}"
         raise ConfigurationError(f"--end-time must be a finite time after {after}, got {end_time!r}")
@@ -346,10 +347,11 @@ def _run(arguments) -> int:
     if revolve and vtk_every is None:
         raise ConfigurationError("--vtk-revolve shapes the VTK series of --vtk-every T; give both")
     outputs = [] if vtk_every is None else [VTKSeries(output / "vtk", every=vtk_every, revolve=revolve)]
-    _start(simulation, checkpoint, outputs, end_time, output)
+    stop = scene.stop_when()
+    _start(simulation, checkpoint, outputs, end_time, output, stop_when=stop)
     start = time.perf_counter()
     try:
-        simulation.run(end_time, progress=not arguments.quiet, callbacks=outputs,
+        simulation.run(end_time, progress=not arguments.quiet, callbacks=outputs, stop_when=stop,
                        **_checkpointing(arguments, output, recorded))
     except SimulationUnstable as error:
         (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)}, indent=2) + "\n")
@@ -360,7 +362,8 @@ def _run(arguments) -> int:
         series.close(simulation)
     state = simulation.state
     summary = {"status": "finished", "scene": str(scene_path), "particles": state.particle_count, "steps": state.step,
-               "end_time": state.time, "wall_seconds": wall,
+               "end_time": state.time, "stop_reason": stop.reason if stop is not None and state.time < end_time
+               else f"end time {end_time:g} s reached", "wall_seconds": wall,
                "restarted_from_step": None if checkpoint is None else checkpoint.step, **accounts(simulation)}
     (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     state.save(output / "final_state.npz")

@@ -18,6 +18,9 @@ Top-level keys and tables::
     [smoother]   kind = "conservative_smoothing" ... (optional)
     [time_step]  number = 0.2 ... (`CourantTimeStep`; optional)
     [output]     vtk_every = 10e-6, vtk_revolve = false (optional)
+    [stop]       plastic_work_settled = {window = 5e-6, tolerance = 1e-3},
+                 kinetic_energy_below = {fraction = 0.02} (optional; the run ends when all
+                 hold, at end_time at the latest; `meshfree.callbacks`)
 
 The body is a lattice filling the box ``lower``-``upper`` (one value per coordinate, e.g.
 (R, Z) for an axisymmetric body) with the given ``spacing``, or with ``particles`` along the
@@ -56,10 +59,13 @@ from .particles import FIELD_KINDS
 
 __all__ = ["SceneError", "Scene", "load_scene"]
 
-TOP_LEVEL = {"end_time", "geometry", "body", "basis", "formulation", "boundaries", "smoother", "time_step", "output"}
+TOP_LEVEL = {"end_time", "geometry", "body", "basis", "formulation", "boundaries", "smoother", "time_step", "output",
+             "stop"}
 BODY_KEYS = {"lower", "upper", "spacing", "particles", "smoothing_ratio", "particle_file", "smoothing_length",
              "material", "material_file", "density", "velocity", "radial_velocity"}
 OUTPUT_KEYS = {"vtk_every", "vtk_revolve"}
+#: The stop criteria a scene's [stop] table can combine (all must hold), by key.
+STOP_KEYS = ("plastic_work_settled", "kinetic_energy_below")
 
 
 class SceneError(ValueError):
@@ -116,6 +122,12 @@ class Scene:
     vtk_every: float | None
     vtk_revolve: bool
     source: dict
+    #: A fresh stop criterion for each run (they keep memory), or None.
+    stop: object = None
+
+    def stop_when(self):
+        """A new stop criterion of this scene (None without a [stop] table)."""
+        return None if self.stop is None else self.stop()
 
 
 def load_scene(path, *, failure_directory=".") -> Scene:
@@ -169,6 +181,7 @@ class _Builder:
         vtk_every = output.get("vtk_every")
         if vtk_every is not None and not (isinstance(vtk_every, (int, float)) and vtk_every > 0):
             self.fail("output", "vtk_every", f"must be a positive time in seconds, got {vtk_every!r}")
+        stop = self.stop(document.get("stop"))
         try:
             simulation = Simulation(initial=initial, geometry=geometry, basis=basis, material=material,
                                     formulation=formulation, boundaries=boundaries, smoother=smoother,
@@ -176,7 +189,29 @@ class _Builder:
         except ConfigurationError as error:
             raise SceneError(f"{self.path.name}: the scene's components do not fit together: {error}") from None
         return Scene(simulation=simulation, end_time=end_time, vtk_every=vtk_every,
-                     vtk_revolve=bool(output.get("vtk_revolve", False)), source=document)
+                     vtk_revolve=bool(output.get("vtk_revolve", False)), source=document, stop=stop)
+
+    def stop(self, table):
+        """A factory of the [stop] table's criterion (all of them must hold), or None."""
+        from .callbacks import AllOf, KineticEnergyBelow, PlasticWorkSettled
+
+        if table is None:
+            return None
+        classes = {"plastic_work_settled": PlasticWorkSettled, "kinetic_energy_below": KineticEnergyBelow}
+        if not isinstance(table, dict) or not table:
+            self.fail("", "stop", f"is a table of one or more of {', '.join(STOP_KEYS)}")
+        arguments = {}
+        for key, value in table.items():
+            if key not in classes:
+                self.fail("stop", key, f"is not a stop criterion; allowed: {', '.join(STOP_KEYS)}")
+            if not isinstance(value, dict):
+                self.fail("stop", key, f"is a table of {classes[key].__name__}'s parameters, got {value!r}")
+            try:
+                classes[key](**value)  # checked now, made afresh for each run
+            except (TypeError, ValueError) as error:
+                self.fail("stop", key, f"({classes[key].__name__}): {error}")
+            arguments[key] = value
+        return lambda: AllOf(*(classes[key](**value) for key, value in arguments.items()))
 
     def body(self, table, geometry):
         if not isinstance(table, dict):
