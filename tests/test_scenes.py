@@ -148,3 +148,11 @@ def test_a_scene_stop_criterion_ends_the_run_and_is_named(tmp_path, steel):
         load_scene(_scene(tmp_path, BASE + "[stop]\nenergy_below = { fraction = 0.9 }\n", "bad_stop.toml"))
     with pytest.raises(SceneError, match=r"\[stop\].kinetic_energy_below \(KineticEnergyBelow\): fraction must be in"):
         load_scene(_scene(tmp_path, BASE + "[stop]\nkinetic_energy_below = { fraction = 2.0 }\n", "bad_fraction.toml"))
+
+
+def test_the_kernel_of_a_scene_can_be_chosen_by_name_on_the_command_line(tmp_path):
+    assert main(["run", str(SCENES / "noh.toml"), "--kernel", "wendland_c6", "--end-time", "0.05", "--quiet",
+                 "--output", str(tmp_path)]) == 0
+    assert load_scene(SCENES / "noh.toml", kernel="wendland_c6").simulation.basis.kernel.name == "WendlandC6"
+    recorded = json.loads((tmp_path / "summary.json").read_text())
+    assert recorded["status"] == "finished"

@@ -333,7 +333,7 @@ def _run(arguments) -> int:
     scene_path = Path(arguments.scene)
     output = _output_of(arguments, f"output/{scene_path.stem}")
     try:
-        scene = load_scene(scene_path, failure_directory=output)
+        scene = load_scene(scene_path, failure_directory=output, kernel=arguments.kernel)
     except SceneError as error:
         raise ConfigurationError(str(error)) from None
     simulation = scene.simulation
@@ -564,6 +564,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scene", metavar="SCENE.toml", help="the scene (docs/scenes.md; examples/scenes/)")
     run.add_argument("--end-time", type=_positive_time, default=None, metavar="T",
                      help="seconds; default the scene's end_time")
+    run.add_argument("--kernel", choices=_registered("kernel"), default=None,
+                     help="replace the kernel the scene's [basis] names")
     run.add_argument("--output", default=None, metavar="DIR", help="default output/<scene name>")
     _add_checkpoint_options(run)
     _add_output_options(run, "write an axisymmetric body revolved about its axis, in 3-D")

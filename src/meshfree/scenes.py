@@ -130,10 +130,16 @@ class Scene:
         return None if self.stop is None else self.stop()
 
 
-def load_scene(path, *, failure_directory=".") -> Scene:
-    """Read and build the scene file at ``path`` (module docstring)."""
+def load_scene(path, *, failure_directory=".", kernel: str | None = None) -> Scene:
+    """Read and build the scene file at ``path`` (module docstring); ``kernel``, a registered
+    kernel name, replaces the one the scene's basis names."""
     path = Path(path)
     document, text = read_toml(path, "scene file", SceneError)
+    if kernel is not None:
+        basis = document.get("basis")
+        if not isinstance(basis, dict):
+            raise SceneError(f"{path.name}: --kernel {kernel} replaces the [basis] kernel, but the scene has no [basis] table")
+        basis["kernel"] = kernel
     return _Builder(path, _Lines(text)).scene(document, failure_directory)
 
 
