@@ -35,8 +35,16 @@ def test_a_taylor_run_writes_every_output_time_with_every_field_and_a_revolved_r
     for name in ("density", "pressure", "plastic_strain", "temperature", "velocity", "deviatoric_stress_RZtheta"):
         assert name in mesh.point_data, name
     np.testing.assert_array_equal(mesh.point_data["plastic_strain"][::24], final["plastic_strain"])
-    speed = np.linalg.norm(mesh.point_data["velocity"], axis=1)  # turned with the particle
-    assert speed.reshape(particles, 24).std(axis=1).max() < 1e-9 * speed.max()
+    # Vectors turn with their particle: copy k at angle 2 pi k / 24 holds (v_R cos, v_R sin, v_Z),
+    # with (v_R, 0, v_Z) the copy at angle 0 (a copy that kept (v_R, 0, v_Z) fails this).
+    velocity = mesh.point_data["velocity"].reshape(particles, 24, 3)
+    angles = 2.0 * np.pi * np.arange(24) / 24
+    v_r, v_z = velocity[:, 0, 0:1], velocity[:, 0, 2:3]
+    assert np.all(velocity[:, 0, 1] == 0.0) and np.abs(v_r).max() > 1.0  # the face spreads outward
+    scale = np.abs(velocity).max()
+    np.testing.assert_allclose(velocity[:, :, 0], v_r * np.cos(angles), atol=1e-12 * scale)
+    np.testing.assert_allclose(velocity[:, :, 1], v_r * np.sin(angles), atol=1e-12 * scale)
+    np.testing.assert_allclose(velocity[:, :, 2], np.repeat(v_z, 24, axis=1), atol=0.0)
 
 
 def test_noh_series_in_its_own_plane_and_its_restart_writes_the_same_series(tmp_path):

@@ -164,16 +164,18 @@ _NOT_SCENE = {"command", "run", "output", "quiet", "restart", "checkpoint_every"
               "vtk_revolve"}
 
 
-def _vtk_outputs(arguments, output, *, time_scale, time_unit) -> list:
-    """The VTK series of ``--vtk-every`` (none without it), in OUTPUT/vtk."""
+def _vtk_outputs(arguments, output, *, time_scale=1.0, time_unit="s", every=None, revolve=False) -> list:
+    """The VTK series of ``--vtk-every`` (or of ``every``, a scene's own interval; none without
+    either), in OUTPUT/vtk."""
     from .output import VTKSeries
 
-    if arguments.vtk_every is None:
-        if arguments.vtk_revolve:
+    every = arguments.vtk_every if arguments.vtk_every is not None else every
+    revolve = arguments.vtk_revolve or revolve
+    if every is None:
+        if revolve:
             raise ConfigurationError("--vtk-revolve shapes the VTK series of --vtk-every T; give both")
         return []
-    return [VTKSeries(output / "vtk", every=arguments.vtk_every, revolve=arguments.vtk_revolve,
-                      time_scale=time_scale, time_unit=time_unit)]
+    return [VTKSeries(output / "vtk", every=every, revolve=revolve, time_scale=time_scale, time_unit=time_unit)]
 
 
 def _output_of(arguments, default) -> Path:
@@ -326,7 +328,6 @@ def _run(arguments) -> int:
     import json
 
     from .accounts import accounts
-    from .output import VTKSeries
     from .scenes import SceneError, load_scene
     from .simulation import SimulationUnstable
 
@@ -342,11 +343,7 @@ def _run(arguments) -> int:
         raise ConfigurationError(f"{scene_path.name} sets no end_time; give --end-time T")
     recorded = {"scene": scene.source}
     checkpoint = _restart_checkpoint(arguments, output, recorded)
-    vtk_every = arguments.vtk_every if arguments.vtk_every is not None else scene.vtk_every
-    revolve = arguments.vtk_revolve or scene.vtk_revolve
-    if revolve and vtk_every is None:
-        raise ConfigurationError("--vtk-revolve shapes the VTK series of --vtk-every T; give both")
-    outputs = [] if vtk_every is None else [VTKSeries(output / "vtk", every=vtk_every, revolve=revolve)]
+    outputs = _vtk_outputs(arguments, output, every=scene.vtk_every, revolve=scene.vtk_revolve)
     stop = scene.stop_when()
     _start(simulation, checkpoint, outputs, end_time, output, stop_when=stop)
     start = time.perf_counter()
