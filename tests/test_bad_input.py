@@ -107,6 +107,20 @@ CASES = [
     ("study-values-small", "study particles --values 0", "are whole numbers of radial particles, at least 3; got 0"),
     ("study-values-range", "study smoothing-length --values -1", "are smoothing ratios h / spacing in (0.5, 5]; got -1.0"),
     ("study-values-twice", "study a-cs --values 0.1,0.1", "--values names a value twice: '0.1,0.1'"),
+    ("noh-jitter-large", "noh --jitter 0.6", "jitter must be a fraction of the spacing in [0, 0.5), got 0.6"),
+    ("noh-smoothing-zero", "noh --smoothing-ratio 0", "smoothing_ratio (h / spacing) must be positive, got 0.0"),
+    ("taylor-jitter-negative", "taylor --jitter -0.1", "jitter must be a fraction of the spacing in [0, 0.5), got -0.1"),
+    ("derivatives-resolution", "derivatives --resolution 2", "resolution must be an integer of at least 4, got 2"),
+    ("derivatives-smoothing", "derivatives --smoothing-ratio -1", "--smoothing-ratio must be positive, got -1.0"),
+    ("derivatives-output-file", "derivatives --output DIR/a_file", "--output DIR/a_file is a file"),
+    ("bar-particles", "elastic-bar --particles 5", "particles must be an integer of at least 11, got 5"),
+    ("bar-hourglass", "elastic-bar --hourglass -1", "--hourglass must be in [0, 10], got -1.0"),
+    ("bar-cfl", "elastic-bar --cfl 2", "Courant number C_cfl must be in (0, 1], got 2.0"),
+    ("bar-smoothing", "elastic-bar --smoothing-ratio 0", "smoothing_ratio (h / spacing) must be positive, got 0.0"),
+    ("tradeoff-problem", "tradeoff --problem gas", "argument --problem: invalid choice: 'gas'"),
+    ("tradeoff-output-file", "tradeoff --problem noh --output DIR/a_file", "--output DIR/a_file is a file"),
+    ("stability-problem", "stability --problem derivatives", "argument --problem: invalid choice: 'derivatives'"),
+    ("stability-output-file", "stability --problem noh --output DIR/a_file", "--output DIR/a_file is a file"),
 ]
 
 
@@ -132,11 +146,11 @@ def directory(tmp_path):
 
 def _message(arguments: str, directory: Path, capsys) -> str:
     argv = arguments.replace("DIR", str(directory)).split()
-    runs = argv[0] in ("noh", "taylor", "table1", "study")
+    runs = argv[0] in ("noh", "taylor", "table1", "study", "derivatives", "elastic-bar", "tradeoff", "stability")
     if runs and "--output" not in argv and "--restart" not in argv:
         argv += ["--output", str(directory / "earlier_run")]
     with pytest.raises(SystemExit) as exit_:
-        main(argv + (["--quiet"] if runs else []))
+        main(argv + (["--quiet"] if runs and argv[0] != "derivatives" else []))
     assert exit_.value.code == 2
     error = capsys.readouterr().err
     assert "Traceback" not in error

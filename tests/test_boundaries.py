@@ -65,3 +65,22 @@ def test_anvil_contact_release_and_recontact():
     anvil.adjust_stress(state, stress, type("D", (), {"geometry": mf.geometry.Axisymmetric()})(), None)
     assert stress[0, 0, 1] == 0.0 and stress[0, 1, 0] == 0.0 and stress[0, 1, 1] == 1.0  # smooth: no shear
     assert stress[1, 0, 1] == 1.0  # released particle untouched
+
+
+def test_uniaxial_strain_holds_the_lateral_velocity_at_zero_and_leaves_the_other_axis():
+    from meshfree.boundaries import UniaxialStrain
+    from meshfree.problems import elastic_bar
+
+    simulation = elastic_bar.build(particles=51)
+    state = simulation.state
+    state.velocity[:, 0] = 3.0
+    axial = state.velocity[:, 1].copy()
+    UniaxialStrain(axis=0).constrain_velocity(state, None)
+    assert np.all(state.velocity[:, 0] == 0.0) and np.array_equal(state.velocity[:, 1], axial)
+    lateral = state.position[:, 0].copy()
+    simulation.run(1e-6, progress=False)
+    assert np.all(simulation.state.velocity[:, 0] == 0.0)
+    assert np.array_equal(simulation.state.position[:, 0], lateral)  # no particle moved sideways
+    assert np.abs(simulation.state.velocity[:, 1]).max() > 0.5  # the pulse still runs along the bar
+    with pytest.raises(ValueError, match="UniaxialStrain.axis is the index of the coordinate"):
+        UniaxialStrain(axis=5)

@@ -270,3 +270,33 @@ def test_a_run_cut_short_by_max_steps_does_not_claim_100_percent(capsys):
     noh.build(particles=100).run(10.0, progress=True, max_steps=70)
     shown = capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1]
     assert "100%" not in shown and " s simulated" in shown
+
+
+def test_an_energy_account_that_gains_stops_the_run_and_keeps_the_last_checked_state(tmp_path):
+    # A Courant number of 0.6 is beyond the variational solid's limit (docs/stability.md): the
+    # rod gains energy from nothing within a few steps, long before any value is infinite.
+    from meshfree.problems import taylor
+
+    simulation = taylor.build(radial_particles=5, courant_number=0.6, failure_directory=tmp_path)
+    with pytest.raises(SimulationUnstable, match=r"unstable at step 50, .*energy: the energy account has gained "
+                                                 r"[0-9.e+]+ % of the initial energy, beyond the 10 % allowed") as caught:
+        simulation.run(20e-6, progress=False)
+    assert caught.value.field == "energy" and caught.value.good_step == 0
+    assert "Last good state (step 0)" in str(caught.value)
+    with np.load(caught.value.saved_to) as saved:
+        assert int(saved["step"]) == 0
+    # Without the check the same run goes on past step 50 (and fails otherwise, later).
+    unchecked = taylor.build(radial_particles=5, courant_number=0.6, failure_directory=tmp_path)
+    unchecked.maximum_energy_gain = None
+    unchecked.run(20e-6, progress=False, max_steps=60)
+    assert unchecked.state.step == 60 and unchecked.energy_account()["error"] > 0.1
+
+
+def test_the_energy_check_needs_a_positive_gain_and_a_whole_number_of_steps():
+    from meshfree.problems import taylor
+
+    simulation = taylor.build(radial_particles=5)
+    with pytest.raises(ValueError, match="maximum_energy_gain"):
+        simulation.maximum_energy_gain = -0.1
+    with pytest.raises(TypeError, match="energy_check_every"):
+        simulation.energy_check_every = 2.5

@@ -15,7 +15,7 @@ from attrs import field, frozen, validators
 
 from .components import Component, boolean
 
-__all__ = ["Boundary", "SymmetryAxis", "TractionFree", "RigidAnvil", "PenaltyAnvil", "surface_normals"]
+__all__ = ["Boundary", "SymmetryAxis", "TractionFree", "RigidAnvil", "PenaltyAnvil", "UniaxialStrain", "surface_normals"]
 
 
 @frozen(kw_only=True)
@@ -251,6 +251,34 @@ class PenaltyAnvil(Boundary):
 
     def energy_terms(self, state):
         return {"contact": float((0.5 * state.contact_stiffness * self._penetration(state) ** 2).sum())}
+
+
+@frozen(kw_only=True)
+class UniaxialStrain(Boundary):
+    """No motion along ``axis`` anywhere: every particle's velocity component along ``axis``
+    is held at zero, after each kick and at the end of each step.
+
+    A strip so held deforms in uniaxial strain, as a slab in a plane wave does, which makes
+    its longitudinal waves one-dimensional: d'Alembert's solution with the speed
+    sqrt((K + 4 mu / 3) / rho) is then exact (the elastic-bar problem,
+    `meshfree.problems.elastic_bar`). The holding force does no work.
+    """
+
+    axis: int = field(default=0, validator=_plane_axis)
+
+    @property
+    def reads(self):
+        return frozenset({"velocity"})
+
+    @property
+    def writes(self):
+        return frozenset({"velocity"})
+
+    def constrain_velocity(self, state, on_axis):
+        state.velocity[:, self.axis] = 0.0
+
+    def after_step(self, state, on_axis):
+        state.velocity[:, self.axis] = 0.0
 
 
 @numba.njit(cache=True, parallel=True)

@@ -8,6 +8,10 @@
 - ``meshfree table1`` and ``meshfree study``: the paper's campaigns of Taylor runs on dask.
 - ``meshfree run SCENE.toml``: any simulation described in a scene file (`meshfree.scenes`).
 - ``meshfree plot DIR``: the standard figures of a finished run, as PNG and PDF.
+- ``meshfree derivatives`` and ``meshfree elastic-bar``: one configuration of the basis
+  functions on a smooth field, and of the elastic wave in a bar, against exact answers.
+- ``meshfree tradeoff`` and ``meshfree stability``: error against cost, and outcome maps, as
+  sweeps on dask (docs/performance.md, docs/stability.md).
 """
 
 from __future__ import annotations
@@ -123,6 +127,9 @@ def _noh(arguments) -> int:
             heat_conduction=None if arguments.heat_conduction is None else ArtificialHeatConduction(alpha=arguments.heat_conduction),
             courant_number=arguments.cfl,
             compression_number=arguments.compression_number,
+            smoothing_ratio=arguments.smoothing_ratio,
+            jitter=arguments.jitter,
+            seed=arguments.seed,
             failure_directory=output,
         )
     except ValueError as error:  # a bad option value, named by the component that refused it
@@ -283,7 +290,7 @@ def _taylor_scene(arguments) -> dict:
     scene.update(radial_particles=arguments.radial_particles, smoothing_ratio=arguments.smoothing_ratio,
                  a_cs=0.3 if arguments.a_cs is None else arguments.a_cs, basis=arguments.basis, kernel=arguments.kernel,
                  formulation=arguments.formulation, hourglass=hourglass, end_time=arguments.end_time,
-                 courant_number=arguments.cfl)
+                 courant_number=arguments.cfl, jitter=arguments.jitter, seed=arguments.seed)
     return scene
 
 
@@ -426,6 +433,119 @@ def _study(arguments) -> int:
     return 1 if any(row["status"] != "finished" for row in rows) else 0
 
 
+def _derivatives(arguments) -> int:
+    import json
+
+    from .problems import derivatives
+
+    output = _output_directory(arguments.output, "output/derivatives")
+    if not (np.isfinite(arguments.smoothing_ratio) and arguments.smoothing_ratio > 0.0):
+        raise ConfigurationError(f"--smoothing-ratio must be positive, got {arguments.smoothing_ratio!r}")
+    try:
+        result = derivatives.case({"basis": arguments.basis, "kernel": arguments.kernel,
+                                   "resolution": arguments.resolution, "smoothing_ratio": arguments.smoothing_ratio})
+    except ValueError as error:
+        raise ConfigurationError(str(error)) from None
+    summary = {"basis": arguments.basis, "kernel": arguments.kernel, "resolution": arguments.resolution,
+               "smoothing_ratio": arguments.smoothing_ratio, **result}
+    output.mkdir(parents=True, exist_ok=True)
+    (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"{arguments.basis.upper()}, {arguments.kernel}, n = {arguments.resolution} ({result['particles']} particles), "
+          f"h = {arguments.smoothing_ratio:g} spacings, jittered by {derivatives.JITTER:g} spacings")
+    print(f"  gradient: max relative error {result['gradient_error']:.4e}")
+    print(f"  Hessian:  max relative error {result['hessian_error']:.4e} ({result['hessian_from']})")
+    print(f"  build and apply: {result['wall_seconds'] * 1e3:.2f} ms")
+    print(f"wrote {output / 'summary.json'}")
+    return 0
+
+
+def _elastic_bar(arguments) -> int:
+    import json
+
+    from .problems import elastic_bar
+    from .simulation import SimulationUnstable
+
+    output = _output_directory(arguments.output, "output/elastic-bar")
+    if not 0.0 <= arguments.hourglass <= 10.0:
+        raise ConfigurationError(f"--hourglass must be in [0, 10], got {arguments.hourglass!r}")
+    try:
+        simulation = elastic_bar.build(particles=arguments.particles, smoothing_ratio=arguments.smoothing_ratio,
+                                       basis=arguments.basis, kernel=arguments.kernel, courant_number=arguments.cfl,
+                                       hourglass=arguments.hourglass, failure_directory=output)
+    except ValueError as error:
+        raise ConfigurationError(str(error)) from None
+    output.mkdir(parents=True, exist_ok=True)
+    try:
+        simulation, summary = elastic_bar.run(simulation=simulation, progress=not arguments.quiet)
+    except SimulationUnstable as error:
+        (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)}, indent=2) + "\n")
+        print(f"elastic-bar run stopped: {error}", file=sys.stderr)
+        return 1
+    summary = {"status": "finished", "basis": arguments.basis, "kernel": arguments.kernel,
+               "smoothing_ratio": arguments.smoothing_ratio, **summary}
+    (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(f"elastic bar, {arguments.basis.upper()}, {arguments.particles} particles along it "
+          f"({summary['particles']} in all), h = {arguments.smoothing_ratio:g} spacings: "
+          f"{summary['steps']} steps to {summary['end_time_us']:.3f} us in {summary['wall_seconds']:.2f} s")
+    print(f"  velocity against d'Alembert: relative L2 error {summary['velocity_l2_error']:.4e}")
+    print(f"  energy error {100 * summary['energy_error']:+.4f} %, largest plastic strain {summary['max_plastic_strain']:.3g}")
+    print(f"wrote {output / 'summary.json'}")
+    return 0
+
+
+def _tradeoff(arguments) -> int:
+    from .problems import tradeoff
+
+    output = _output_directory(arguments.output, f"output/tradeoff-{arguments.problem}")
+    summary = tradeoff.tradeoff(arguments.problem, output=output, **_sweep_keywords(arguments))
+    for name, measure in summary["errors"].items():
+        orders = ", ".join(f"{basis.upper()} {entry['order']:.2f}" for basis, entry in measure["observed_order"].items()
+                           if entry is not None)
+        print(f"{name}: observed order {orders or 'not measured'}")
+        for level, row in measure["cheapest_reaching"].items():
+            if row is not None:
+                formulation = "" if row["formulation"] == "none" else f" ({row['formulation']})"
+                print(f"  error <= {level}: cheapest {row['basis'].upper()}{formulation}, resolution "
+                      f"{row['resolution']}, h = {row['smoothing_ratio']:g} D, {row['wall_seconds']:.3g} s")
+    if summary["unfinished"]:
+        print(f"no answer from {len(summary['unfinished'])} runs (refused or unstable; summary.json names each)")
+    if summary["failed"]:
+        print(f"failed: {len(summary['failed'])} runs (see {output}/runs)")
+    print(f"wrote {output / 'tradeoff.csv'}, {output / 'tradeoff.png'}, {output / 'summary.json'}")
+    return 1 if summary["failed"] else 0
+
+
+def _stability(arguments) -> int:
+    from .problems import stability
+
+    output = _output_directory(arguments.output, f"output/stability-{arguments.problem}")
+    summary = stability.stability(arguments.problem, output=output, **_sweep_keywords(arguments))
+    print(f"{summary['runs']} runs: " + ", ".join(f"{count} {name}" for name, count in sorted(summary["outcomes"].items())))
+    print("MSPH at the paper's settings:")
+    for name, entry in summary["msph_boundary"].items():
+        beyond = ("no failure in the range tested" if entry["first_failing"] is None
+                  else f"{entry['first_failing']:g} fails ({entry['failure']})")
+        reached = "none" if entry["completed_up_to"] is None else f"{entry['completed_up_to']:g}"
+        print(f"  {name}: completes up to {reached}; {beyond}")
+    print(f"wrote {output / 'stability.csv'}, {output / 'stability.png'}, {output / 'summary.json'}")
+    return 1 if summary["failed"] else 0
+
+
+def _output_directory(value, default) -> Path:
+    """The --output directory (``default`` without one); a file there is refused."""
+    output = Path(value or default)
+    if output.exists() and not output.is_dir():
+        raise ConfigurationError(f"--output {output} is a file; the outputs need a directory")
+    return output
+
+
+def _sweep_keywords(arguments) -> dict:
+    """How the tradeoff and stability sweeps run: the scheduler, the subset, the progress
+    and which stored records are reused."""
+    return {"scheduler": arguments.scheduler, "quick": arguments.quick, "progress": not arguments.quiet,
+            "sweep_options": {"retry_failed": arguments.retry_failed, "reuse_stale": arguments.reuse_stale}}
+
+
 def _test_numbers(text: str) -> list[int]:
     """--tests: comma-separated House-Lewis test numbers 1-12."""
     try:
@@ -477,6 +597,18 @@ def _add_sweep_options(command) -> None:
                               "the sweep continues from its own")
 
 
+def _add_map_sweep_options(command, name, problems) -> None:
+    """The options of the tradeoff and stability sweeps."""
+    command.add_argument("--problem", required=True, choices=problems)
+    command.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing dask scheduler")
+    command.add_argument("--output", default=None, metavar="DIR", help=f"default output/{name}-<problem>")
+    command.add_argument("--quick", action="store_true", help="a small subset, in under a minute")
+    command.add_argument("--quiet", action="store_true")
+    command.add_argument("--retry-failed", action="store_true", help="run the runs recorded as failed again")
+    command.add_argument("--reuse-stale", action="store_true",
+                         help="reuse records made by another code version (by default their runs are done again)")
+
+
 def _registered(kind) -> list[str]:
     return sorted(plugins.available(kind))
 
@@ -521,6 +653,10 @@ def build_parser() -> argparse.ArgumentParser:
     noh.add_argument("--heat-conduction", type=float, default=None, metavar="ALPHA",
                      help="artificial heat conduction against wall heating, coefficient ALPHA (off in the paper)")
     noh.add_argument("--cfl", type=float, default=0.2, metavar="C", help="Courant number of eq. 3.22 (default 0.2)")
+    noh.add_argument("--smoothing-ratio", type=float, default=1.5, metavar="X", help="h / spacing (default 1.5)")
+    noh.add_argument("--jitter", type=float, default=0.0, metavar="J",
+                     help="move the particles by up to J spacings at random (default 0)")
+    noh.add_argument("--seed", type=int, default=0, help="random seed of --jitter")
     noh.add_argument("--compression-number", type=float, default=None, metavar="C",
                      help="also limit dt to C / max|div U| (off in the paper)")
     noh.add_argument("--output", default=None, metavar="DIR", help="default output/noh")
@@ -548,6 +684,9 @@ def build_parser() -> argparse.ArgumentParser:
     taylor.add_argument("--a-cs", type=float, default=None, metavar="A",
                         help="conservative smoothing coefficient of the updated formulation (default 0.3)")
     taylor.add_argument("--cfl", type=float, default=0.2, metavar="C", help="Courant number (eq. 3.22)")
+    taylor.add_argument("--jitter", type=float, default=0.0, metavar="J",
+                        help="move the particles by up to J spacings at random, each staying on its surface (default 0)")
+    taylor.add_argument("--seed", type=int, default=0, help="random seed of --jitter")
     taylor.add_argument("--basis", choices=_registered("basis"), default="msph")
     taylor.add_argument("--kernel", choices=_registered("kernel"), default="revised_gaussian")
     taylor.add_argument("--end-time", type=float, default=None, metavar="T",
@@ -591,6 +730,34 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--quiet", action="store_true")
     _add_sweep_options(study)
     study.set_defaults(run=_study)
+
+    derivatives = commands.add_parser("derivatives", help="gradient and Hessian of a smooth field on a jittered 2-D cloud")
+    derivatives.add_argument("--basis", choices=_registered("basis"), default="msph")
+    derivatives.add_argument("--kernel", choices=_registered("kernel"), default="revised_gaussian")
+    derivatives.add_argument("--resolution", type=int, default=40, metavar="N", help="particles per unit length (default 40)")
+    derivatives.add_argument("--smoothing-ratio", type=float, default=1.5, metavar="X", help="h / spacing (default 1.5)")
+    derivatives.add_argument("--output", default=None, metavar="DIR", help="default output/derivatives")
+    derivatives.set_defaults(run=_derivatives)
+
+    bar = commands.add_parser("elastic-bar", help="an elastic wave in a bar against d'Alembert's solution")
+    bar.add_argument("--particles", type=int, default=201, metavar="N", help="particles along the bar (default 201)")
+    bar.add_argument("--smoothing-ratio", type=float, default=1.5, metavar="X", help="h / spacing (default 1.5)")
+    bar.add_argument("--basis", choices=_registered("basis"), default="msph")
+    bar.add_argument("--kernel", choices=_registered("kernel"), default="revised_gaussian")
+    bar.add_argument("--cfl", type=float, default=0.2, metavar="C", help="Courant number (default 0.2)")
+    bar.add_argument("--hourglass", type=float, default=0.1, metavar="C", help="hourglass coefficient (default 0.1)")
+    bar.add_argument("--output", default=None, metavar="DIR", help="default output/elastic-bar")
+    bar.add_argument("--quiet", action="store_true", help="no progress bar")
+    bar.set_defaults(run=_elastic_bar)
+
+    from .problems.tradeoff import PROBLEMS
+
+    trade = commands.add_parser("tradeoff", help="error against wall time over basis, resolution and smoothing, on dask")
+    _add_map_sweep_options(trade, "tradeoff", sorted(PROBLEMS))
+    trade.set_defaults(run=_tradeoff)
+    stable = commands.add_parser("stability", help="outcome maps over smoothing, jitter, Courant number and speed, on dask")
+    _add_map_sweep_options(stable, "stability", ["noh", "taylor"])
+    stable.set_defaults(run=_stability)
     return parser
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from .geometry import Axisymmetric, Planar
 
-__all__ = ["rod_lattice", "box_lattice"]
+__all__ = ["rod_lattice", "box_lattice", "jitter"]
 
 
 def rod_lattice(radius, length, radial_particles):
@@ -45,3 +45,27 @@ def box_lattice(lower, upper, spacing):
     spacings = tuple(a[1] - a[0] for a in axes)
     volumes = Planar(dimension=lower.size).lattice_volumes(points, spacings, lower, upper)
     return points, volumes, spacings
+
+
+def jitter(points, spacings, fraction, *, lower, upper, seed=0):
+    """The lattice ``points`` moved by independent uniform random offsets of at most
+    ``fraction`` spacings along each axis (``spacings`` per axis), for disordered clouds.
+
+    A particle on a face of the box ``[lower, upper]`` keeps its coordinate normal to that
+    face, so surfaces, the symmetry axis and the contact face stay where the lattice put them
+    and the body keeps its extent. Volumes are not changed: the masses stay those of the
+    lattice cells. ``fraction`` must be in [0, 0.5), below which two particles cannot meet.
+    """
+    if not (isinstance(fraction, (int, float)) and 0.0 <= fraction < 0.5):
+        raise ValueError(f"jitter must be a fraction of the spacing in [0, 0.5), got {fraction!r}")
+    points = np.array(points, dtype=float)
+    if fraction == 0.0:
+        return points
+    spacings = np.broadcast_to(np.asarray(spacings, dtype=float), (points.shape[1],))
+    lower = np.broadcast_to(np.asarray(lower, dtype=float), (points.shape[1],))
+    upper = np.broadcast_to(np.asarray(upper, dtype=float), (points.shape[1],))
+    offsets = np.random.default_rng(seed).uniform(-fraction, fraction, points.shape) * spacings
+    tolerance = 1e-9 * spacings
+    on_face = (np.abs(points - lower) <= tolerance) | (np.abs(points - upper) <= tolerance)
+    offsets[on_face] = 0.0
+    return points + offsets

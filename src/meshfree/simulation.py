@@ -42,11 +42,13 @@ class SimulationUnstable(RuntimeError):
     """The run produced a non-physical state. ``step``, ``time``, ``particle`` and ``field``
     say where; ``saved_to`` is the file holding the last good state."""
 
-    def __init__(self, step, time, particle, field_name, detail, saved_to):
+    def __init__(self, step, time, particle, field_name, detail, saved_to, good_step=None):
         self.step, self.time, self.particle, self.field, self.saved_to = step, time, particle, field_name, saved_to
+        self.detail = detail
+        self.good_step = step - 1 if good_step is None else good_step
         super().__init__(
             f"unstable at step {step}, t = {time:.6g}: particle {particle}, {field_name}: {detail}. "
-            f"Last good state (step {step - 1}) saved to {saved_to}"
+            f"Last good state (step {self.good_step}) saved to {saved_to}"
         )
 
 
@@ -80,8 +82,20 @@ class Simulation:
     time_step : default ``CourantTimeStep(number=0.2)`` (eq. 3.22).
 
     failure_directory : where the last good state is written if the run goes unstable.
-    minimum_dt_ratio : a step shorter than this fraction of the first step stops the run as
-        unstable (a collapsing time step is how a blow-up shows while values are still finite).
+    minimum_dt_ratio : a step shorter than this fraction (default 1e-3) of the first step
+        stops the run as unstable: a collapsing time step is how a blow-up shows while values
+        are still finite and the energy account still closes (a particle ejected from the
+        body at many times the impact speed, its smoothing length shrinking). Correct runs
+        stay far above it: the Noh gas, compressed 16-fold, steps at about 0.03 of its first
+        step, a Taylor rod at about 0.5.
+    maximum_energy_gain : the run stops as unstable when its energy account
+        (`energy_account`) shows more than this fraction of the initial energy made from
+        nothing, ``total / initial - 1 > maximum_energy_gain``; checked every
+        ``energy_check_every`` steps, None for no check. A scheme that conserves energy gains
+        none but round-off and time-integration error (1 % is the limit a summary accepts,
+        `meshfree.accounts`); a growing instability gains without bound, often long before any
+        value is infinite or the time step collapses. The state kept on disk is that of the last
+        check passed.
     """
 
     initial: Mapping[str, object]
@@ -95,7 +109,11 @@ class Simulation:
     time_step: CourantTimeStep = field(factory=CourantTimeStep, validator=validators.instance_of(CourantTimeStep))
     failure_directory: Path = field(default=Path("."), converter=Path)
     #: The run is declared unstable when dt falls below this fraction of the first step's dt.
-    minimum_dt_ratio: float = field(default=1e-6, converter=float, validator=[validators.gt(0.0), validators.lt(1.0)])
+    minimum_dt_ratio: float = field(default=1e-2, converter=float, validator=[validators.gt(0.0), validators.lt(1.0)])
+    #: The run is declared unstable when it has made more than this fraction of its initial energy.
+    maximum_energy_gain: float | None = field(
+        default=0.1, validator=validators.optional([validators.instance_of((int, float)), validators.gt(0.0)]))
+    energy_check_every: int = field(default=50, validator=[validators.instance_of(int), validators.gt(0)])
     state: ParticleState = field(init=False)
     #: The formulation's per-run state: basis, kinematics of the current step, buffers.
     workspace: Workspace = field(init=False, repr=False)
@@ -253,6 +271,21 @@ class Simulation:
             return particle, "density", f"{float(state.density[particle])} is not positive"
         return None
 
+    def _energy_check_on(self) -> bool:
+        return self.maximum_energy_gain is not None and bool(self.initial_totals.get("energy"))
+
+    def _energy_gain(self, state):
+        """(particle, "energy", cause) when the account has gained more than allowed, else None;
+        the particle named is the fastest one, where a blow-up shows first."""
+        error = self.energy_account()["error"]
+        if error is not None and not error > self.maximum_energy_gain:
+            return None
+        particle = int(np.argmax(np.einsum("ij,ij->i", state.velocity, state.velocity)))
+        speed = float(np.linalg.norm(state.velocity[particle]))
+        return (particle, "energy", f"the energy account has gained {100 * error:.4g} % of the initial energy, beyond "
+                f"the {100 * self.maximum_energy_gain:g} % allowed (maximum_energy_gain); |U| = {speed:.3g} there, "
+                f"the fastest particle")
+
     def run(
         self,
         end_time: float,
@@ -294,6 +327,7 @@ class Simulation:
         # Two copies: each step is copied into the spare one while it is checked, and the two
         # change roles when the step is good; the last good state is never overwritten.
         last_good, spare = state.copy(), state.copy()
+        energy_checked = state.copy() if self._energy_check_on() else None  # the last state with a closed account
         fields = _flat_views(state)  # made once: the health check runs over them
         taken = 0
         try:
@@ -317,9 +351,16 @@ class Simulation:
                     particle = int(np.argmax(signal / state.smoothing_length))
                     problem = (particle, "time step", f"dt = {error.dt:.3g} is below {self.minimum_dt_ratio:g} of the first "
                                f"step's {self._first_dt:.3g} (c + |U| = {float(signal[particle]):.3g} there)")
+                good = last_good
+                if problem is None and energy_checked is not None and state.step % self.energy_check_every == 0:
+                    problem = self._energy_gain(state)
+                    if problem is None:
+                        state.copy_to(energy_checked)
+                    else:
+                        good = energy_checked
                 if problem is not None:
-                    saved = last_good.save(self.failure_directory / "last_good_state.npz")
-                    raise SimulationUnstable(state.step, state.time, *problem, saved)
+                    saved = good.save(self.failure_directory / "last_good_state.npz")
+                    raise SimulationUnstable(state.step, state.time, *problem, saved, good_step=good.step)
                 last_good, spare = spare, last_good
                 taken += 1
                 for callback in callbacks:

@@ -62,11 +62,11 @@ def _internal_power(simulation):
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), geometry=st.sampled_from(["axisymmetric", "planar"]),
-       basis=st.sampled_from(["msph", "cspm", "sph"]))
+       basis=st.sampled_from(["msph", "cspm"]))
 def test_internal_force_is_the_negative_gradient_of_the_stress_power(seed, geometry, basis):
     """For a random deformed state and random stresses, the power of the internal forces,
     sum_k m_k a_k . v_k, equals minus the stress power sum_i V0 J sigma : L (to round-off):
-    the force is the transpose of the kinematics, whatever the basis."""
+    the force is the transpose of the kinematics, with either basis the formulation takes."""
     simulation = _scene(geometry, seed=seed, basis=basis)
     state = simulation.state
     rng = np.random.default_rng(seed + 1)
@@ -193,3 +193,16 @@ def test_a_run_gives_the_same_numbers_on_one_thread_and_on_two():
     finally:
         numba.set_num_threads(previous)
     np.testing.assert_array_equal(states[0], states[1])
+
+
+@pytest.mark.parametrize("geometry", ["axisymmetric", "planar"])
+def test_a_basis_that_does_not_reproduce_linear_fields_is_refused(geometry):
+    # SPH's kernel sums are cut off at the surfaces, so F(X) != I on the reference positions.
+    from meshfree.formulations import ReferenceNotAtRest
+
+    with pytest.raises(ReferenceNotAtRest, match=r"SPH cannot drive VariationalSolid: .*not the identity"):
+        _scene(geometry, basis="sph")
+    for basis in ("msph", "cspm"):
+        simulation = _scene(geometry, basis=basis)
+        identity = np.broadcast_to(np.eye(2), simulation.workspace.deformation_gradient.shape)
+        assert np.abs(simulation.workspace.deformation_gradient - identity).max() < 1e-10

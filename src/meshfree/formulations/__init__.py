@@ -10,7 +10,7 @@ per-step state they keep (`Workspace`).
 
 from .base import Formulation, Workspace
 from .collocation import CollocationWorkspace, TotalLagrangian, UpdatedLagrangian
-from .variational import SolidWorkspace, VariationalSolid
+from .variational import ReferenceNotAtRest, SolidWorkspace, VariationalSolid
 
 __all__ = ["Formulation", "Workspace", "UpdatedLagrangian", "TotalLagrangian", "VariationalSolid",
-           "CollocationWorkspace", "SolidWorkspace"]
+           "CollocationWorkspace", "SolidWorkspace", "ReferenceNotAtRest"]

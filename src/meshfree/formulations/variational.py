@@ -4,9 +4,9 @@ together in one step.
 `VariationalSolid` is a total-Lagrangian, variationally consistent discretisation (Bonet &
 Lok 1999, Comput. Methods Appl. Mech. Engrg. 180:97; for SPH with a corrected gradient in the
 total-Lagrangian form, Bonet & Kulasegaram 2000 and Ganzenmueller 2015, Comput. Methods Appl.
-Mech. Engrg. 286:87). The basis (MSPH, CSPM or SPH) is built once on the reference positions
-``X``, with mirror particles across the symmetry axis. With the gradient shape functions
-``G_ik`` of that basis, at every step:
+Mech. Engrg. 286:87). The basis is built once on the reference positions ``X``, with mirror
+particles across the symmetry axis. With the gradient shape functions ``G_ik`` of that basis,
+at every step:
 
     F_i     = sum_k (x_k - x_i) (x) G_ik          deformation gradient (in-plane block)
     Fdot_i  = sum_k (v_k - v_i) (x) G_ik          its rate;  L_i = Fdot_i F_i^-1
@@ -27,6 +27,12 @@ particle by particle, the stress power that feeds the material, and kinetic + st
 dissipated energy is constant up to the time-integration error, whatever the (non-symmetric)
 corrected gradient. Linear momentum along Z is conserved exactly, since sum_k G_ik = 0.
 Free surfaces are natural boundaries of this weak form (zero traction, no detection needed).
+
+The basis must reproduce linear fields (MSPH, CSPM): then ``F(X) = I`` and the body is at
+rest in its reference configuration. A basis that does not (SPH, whose kernel sums are cut off
+at the surfaces) gives ``F(X) != I``; the unstressed body would start with spurious elastic
+energy (for SPH on the elastic bar of docs/performance.md, 1.4e8 times its kinetic energy) and
+fly apart. `SolidWorkspace.build` refuses it (`ReferenceNotAtRest`), naming the particle.
 
 Stabilisation, both deposited as heat and reported as their own lines of the energy account
 (`meshfree.dissipation`):
@@ -64,7 +70,17 @@ from ..geometry import Geometry
 from ..materials import Kinematics, Material
 from .base import Formulation, Workspace
 
-__all__ = ["VariationalSolid", "SolidWorkspace"]
+__all__ = ["VariationalSolid", "SolidWorkspace", "ReferenceNotAtRest", "REFERENCE_TOLERANCE"]
+
+#: Largest deviation of F from the identity (largest entry of ``abs(F - I)``) accepted in the
+#: reference configuration (round-off of a consistent basis is 1e-12; SPH's at a free surface
+#: is of order 0.1-1).
+REFERENCE_TOLERANCE = 1e-6
+
+
+class ReferenceNotAtRest(ValueError):
+    """The basis does not give F = I on the reference positions: the body would not be at
+    rest in its reference configuration."""
 
 
 @frozen(kw_only=True)
@@ -238,6 +254,15 @@ class SolidWorkspace(Workspace):
         for boundary in workspace.boundaries:
             boundary.initialise(state, on_axis)
         workspace.prepare(state)
+        deviation = np.abs(workspace.deformation_gradient - np.eye(dim)).max(axis=(1, 2))
+        worst = int(np.argmax(deviation))
+        if not deviation[worst] <= REFERENCE_TOLERANCE:
+            raise ReferenceNotAtRest(
+                f"{basis.name} cannot drive {formulation.name}: on the reference positions its gradient gives the "
+                f"deformation gradient F = {np.round(workspace.deformation_gradient[worst], 4).tolist()} at particle "
+                f"{worst} (at {np.round(state.position[worst], 6).tolist()}), not the identity (|F - I| = "
+                f"{deviation[worst]:.3g} > {REFERENCE_TOLERANCE:g}), so the unstressed body is not at rest; use a "
+                f"basis that reproduces linear fields (msph, cspm)")
         return workspace
 
     @property

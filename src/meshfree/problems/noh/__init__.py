@@ -7,9 +7,29 @@
 
 from __future__ import annotations
 
+import time as clock
+
+from ...simulation import SimulationUnstable
 from .analysis import analyse, exact_solution, l1_error, profile, shock_radius
 from .report import figures_from, plot, text_report, write_outputs
 from .scene import DEFAULT_VISCOSITY, ERROR_WINDOW, GAMMA, LAGRANGIAN, POST_SHOCK, build
 
 __all__ = ["exact_solution", "build", "analyse", "shock_radius", "l1_error", "profile", "write_outputs", "plot", "figures_from",
-           "text_report", "LAGRANGIAN", "GAMMA", "POST_SHOCK", "ERROR_WINDOW", "DEFAULT_VISCOSITY"]
+           "text_report", "LAGRANGIAN", "GAMMA", "POST_SHOCK", "ERROR_WINDOW", "DEFAULT_VISCOSITY", "case"]
+
+
+def case(parameters: dict) -> dict:
+    """One Noh run as a sweep task: ``parameters`` are keywords of `build` and ``end_time``
+    (default 0.6). Returns the summary of `analyse` (JSON-serialisable). A run of 10
+    particles with the same components goes first, untimed, so that the wall time is the
+    run's own and not that of loading the compiled loops."""
+    parameters = dict(parameters)
+    end_time = parameters.pop("end_time", 0.6)
+    try:
+        build(**{**parameters, "particles": 10}).run(end_time, progress=False)
+    except (SimulationUnstable, ValueError):
+        pass  # the warm-up's own fate (too few particles for the basis, say) says nothing about the run
+    simulation = build(**parameters)
+    start = clock.perf_counter()
+    simulation.run(end_time, progress=False)
+    return analyse(simulation, clock.perf_counter() - start)

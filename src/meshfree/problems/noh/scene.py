@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import plugins
+from ... import plugins, setups
 from ...balance import BalanceLaws
 from ...boundaries import SymmetryAxis
 from ...dissipation import ArtificialHeatConduction, ArtificialViscosity, CompressionViscosity
@@ -44,6 +44,8 @@ def build(
     heat_conduction: ArtificialHeatConduction | None = None,
     courant_number: float = 0.2,
     compression_number: float | None = None,
+    jitter: float = 0.0,
+    seed: int = 0,
     failure_directory=".",
 ) -> Simulation:
     """The Noh scene of the paper (section 4.1): ``particles`` uniformly spaced on
@@ -61,9 +63,15 @@ def build(
     velocity only, since the density follows from the positions; in the updated form it acts
     on density and velocity, as in eq. 3.23. ``heat_conduction`` (off by default, as in the
     paper) is the remedy for wall heating the paper names.
+
+    ``jitter`` moves every particle but the one on the axis and the outer one by a uniform
+    random offset of at most that fraction of the spacing (`meshfree.setups.jitter`, with
+    ``seed``), keeping the lattice's ring masses: a disordered cloud.
     """
     if particles < 10:
         raise ValueError(f"particles must be at least 10, got {particles!r}")
+    if not (np.isfinite(smoothing_ratio) and smoothing_ratio > 0.0):
+        raise ValueError(f"smoothing_ratio (h / spacing) must be positive, got {smoothing_ratio!r}")
     builder = plugins.lookup("basis", basis)
     if lagrangian not in LAGRANGIAN:
         raise ValueError(f"lagrangian must be one of {LAGRANGIAN}, got {lagrangian!r}")
@@ -75,8 +83,10 @@ def build(
     geometry = CylindricalRadial()
     radius = np.linspace(0.0, 1.0, particles)
     spacing = radius[1] - radius[0]
-    points = radius[:, None]
-    volumes = geometry.lattice_volumes(points, spacing, [0.0], [1.0])
+    lattice = radius[:, None]
+    volumes = geometry.lattice_volumes(lattice, spacing, [0.0], [1.0])
+    points = setups.jitter(lattice, spacing, jitter, lower=[0.0], upper=[1.0], seed=seed)
+    radius = points[:, 0]
     velocity = np.where(radius > 0.0, -1.0, 0.0)[:, None]
     return Simulation(
         initial={

@@ -15,6 +15,7 @@ import numpy as np
 from ...accounts import accounts
 from ...callbacks import AllOf, History, KineticEnergyBelow, PlasticWorkSettled, Snapshots
 from ...formulations import VariationalSolid
+from ...setups import rod_lattice
 from .scene import build, house_lewis
 
 __all__ = ["RodIdentity", "AnvilImpulse", "undeformed_length", "measures", "run", "centre_lift", "tail_velocity_drop",
@@ -161,7 +162,7 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
     if simulation is None:
         simulation = build(**scene)
     impulse = AnvilImpulse(simulation)
-    spacing_axial = float(np.diff(np.unique(simulation.state.position[:, 1]))[0])  # the lattice's
+    spacing_axial = rod_lattice(rod.radius, rod.length, scene.get("radial_particles", 20))[2][1]  # the lattice's
     identity = RodIdentity(simulation.state.position, spacing_axial)
     history = History(simulation, _probes(identity), every=history_every)
     snapshots = Snapshots([15e-6, 30e-6], fields=("position", "plastic_strain", "temperature"))

@@ -20,7 +20,7 @@ from importlib import resources
 import numpy as np
 from attrs import field, frozen, validators
 
-from ... import plugins
+from ... import plugins, setups
 from ...balance import BalanceLaws
 from ...boundaries import PenaltyAnvil, RigidAnvil, SymmetryAxis, TractionFree
 from ...dissipation import BulkViscosity, HourglassViscosity
@@ -98,13 +98,18 @@ def build(
     hourglass: float = 0.1,
     a_cs: float = 0.3,
     courant_number: float = 0.2,
+    jitter: float = 0.0,
+    seed: int = 0,
     failure_directory=".",
 ) -> Simulation:
     """A Taylor scene. Give ``rod`` (any `Rod`) or ``test`` (a House-Lewis preset; test 7
     when neither is given) and any solid ``material`` (default the paper's 4340 steel).
     ``basis`` and ``kernel`` are registered names (or a kernel instance). ``hourglass`` is the
     hourglass-viscosity coefficient of the variational formulation; ``a_cs`` the
-    conservative-smoothing coefficient of the updated one."""
+    conservative-smoothing coefficient of the updated one. ``jitter`` moves the particles by
+    uniform random offsets of at most that fraction of the spacing (`meshfree.setups.jitter`,
+    with ``seed``); those on the axis, the mantle, the impact face and the free end stay on
+    their surface, and the ring masses are the lattice's."""
     if rod is not None and test is not None:
         raise ValueError(f"give either rod= or test=, not both (got test={test!r})")
     if rod is None:
@@ -130,6 +135,7 @@ def build(
     elif isinstance(kernel, str):
         kernel = plugins.lookup("kernel", kernel)()
     points, volumes, spacings = rod_lattice(rod.radius, rod.length, radial_particles)
+    points = setups.jitter(points, spacings, jitter, lower=[0.0, 0.0], upper=[rod.radius, rod.length], seed=seed)
     n = points.shape[0]
     density = material.eos.reference_density
     velocity = np.zeros((n, 2))
