@@ -82,12 +82,12 @@ class Simulation:
     time_step : default ``CourantTimeStep(number=0.2)`` (eq. 3.22).
 
     failure_directory : where the last good state is written if the run goes unstable.
-    minimum_dt_ratio : a step shorter than this fraction (default 1e-3) of the first step
+    minimum_dt_ratio : a step shorter than this fraction (default 1e-2) of the first step
         stops the run as unstable: a collapsing time step is how a blow-up shows while values
         are still finite and the energy account still closes (a particle ejected from the
         body at many times the impact speed, its smoothing length shrinking). Correct runs
-        stay far above it: the Noh gas, compressed 16-fold, steps at about 0.03 of its first
-        step, a Taylor rod at about 0.5.
+        stay far above it: the smallest step of Noh-800 is 0.29 of its first, of test 7 0.40,
+        of House-Lewis test 4 (302 m/s) 0.155 (docs/stability.md).
     maximum_energy_gain : the run stops as unstable when its energy account
         (`energy_account`) shows more than this fraction of the initial energy made from
         nothing, ``total / initial - 1 > maximum_energy_gain``; checked every
@@ -327,7 +327,7 @@ class Simulation:
         # Two copies: each step is copied into the spare one while it is checked, and the two
         # change roles when the step is good; the last good state is never overwritten.
         last_good, spare = state.copy(), state.copy()
-        energy_checked = state.copy() if self._energy_check_on() else None  # the last state with a closed account
+        energy_checked = state.copy() if self._energy_check_on() else None  # the last state that passed the check
         fields = _flat_views(state)  # made once: the health check runs over them
         taken = 0
         try:
