@@ -8,8 +8,9 @@ unstressed with the smooth axial velocity pulse
     v_0(Y) = A exp(-((Y - L/2) / w)^2),   A = 1 m/s, w = 8 mm,
 
 far below yield (the stress of each half pulse is rho c A / 2 = 23 MPa). The linear wave
-equation u_tt = c^2 u_YY, c = sqrt((K + 4 mu / 3) / rho_0), then has d'Alembert's solution
-(e.g. Graff, Wave Motion in Elastic Solids, 1975, eq. 1.1.10) for zero initial strain:
+equation u_tt = c^2 u_YY, with the longitudinal speed of uniaxial strain c = sqrt((K + 4 mu /
+3) / rho_0) (the sound speed of `meshfree.materials.J2Plasticity`), then has d'Alembert's
+solution for zero initial strain (the general solution of the one-dimensional wave equation):
 
     v(Y, t) = (v_0(Y - c t) + v_0(Y + c t)) / 2,
 
