@@ -73,7 +73,6 @@ def runs_of(problem: str, quick: bool = False) -> list[dict]:
     """The runs of a sweep: parameter dicts of the problem's task."""
     if problem not in PROBLEMS:
         raise ValueError(f"problem must be one of {sorted(PROBLEMS)}, got {problem!r}")
-    grid = []
     if problem == "derivatives":
         if quick:
             return [{"basis": b, "kernel": "revised_gaussian", "resolution": n, "smoothing_ratio": 1.5}
