@@ -16,7 +16,7 @@ import time
 
 #: Which part of the step each function belongs to, by (module suffix, function) prefix.
 PARTS = (
-    ("kinematics (F, L, rho, h, hourglass sums)", ("variational.py", ("_kinematics", "_pack_motion"))),
+    ("kinematics (F, L, rho, h, hourglass sums)", ("variational.py", ("_kinematics", "_deformation_gradient"))),
     ("material (EOS, trial stress, flow stress, return)", ("materials.py", None)),
     ("material (EOS, trial stress, flow stress, return)", ("eos.py", None)),
     ("dissipation and weighted stress", ("variational.py", ("_dissipation", "_weighted_stress"))),

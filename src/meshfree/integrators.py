@@ -5,7 +5,8 @@ formulation's workspace (`meshfree.formulations.base`), numbered as called by th
 central-difference scheme:
 
 1. ``constrain_velocity(state)``: the boundaries' essential velocity conditions;
-2. ``prepare(state)``: kinematics at the current positions;
+2. ``prepare(state, dt)``: kinematics at the current positions, which the drift moved by
+   ``dt`` times the velocity;
 3. ``first_order_rates(state)``: rates of the fields integrated to first order (density,
    specific energy), from the current velocity;
 4. ``update_material(state, dt)``: the constitutive update at the end of the step;
@@ -86,7 +87,7 @@ class CentralDifference(Integrator):
         _add_scaled(state.velocity, state.acceleration, kick)
         system.constrain_velocity(state)
         _add_scaled(state.position, state.velocity, dt)
-        system.prepare(state)
+        system.prepare(state, dt)
         for name, rate in system.first_order_rates(state).items():
             if name == "density":
                 # rho' = -rho div U integrated exactly over the step for the midpoint div U:

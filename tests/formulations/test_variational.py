@@ -206,3 +206,45 @@ def test_a_basis_that_does_not_reproduce_linear_fields_is_refused(geometry):
         simulation = _scene(geometry, basis=basis)
         identity = np.broadcast_to(np.eye(2), simulation.workspace.deformation_gradient.shape)
         assert np.abs(simulation.workspace.deformation_gradient - identity).max() < 1e-10
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000), geometry=st.sampled_from(["axisymmetric", "planar"]),
+       steps=st.integers(1, 30))
+def test_deformation_gradient_advanced_by_its_rate_is_the_sum_over_the_positions(seed, geometry, steps):
+    """F advanced as F + dt Fdot (`SolidWorkspace.prepare`) over random drifts is the F summed
+    over the drifted positions to round-off, and so are J and the smoothing length."""
+    simulation = _scene(geometry, seed=seed, speed=50.0)
+    state, work = simulation.state, simulation.workspace
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        state.velocity[...] = 50.0 * rng.standard_normal(state.velocity.shape)
+        state.velocity[work.on_axis, 0] = 0.0
+        dt = 1e-8 * rng.uniform(0.5, 1.5)
+        state.position[...] += dt * state.velocity
+        work.prepare(state, dt)
+    advanced = work.deformation_gradient.copy()
+    volume_ratio, smoothing_length = work.volume_ratio.copy(), state.smoothing_length.copy()
+    work.prepare(state)  # summed over the positions
+    assert np.abs(work.deformation_gradient - np.eye(2)).max() > 1e-4  # the body did deform
+    assert np.allclose(advanced, work.deformation_gradient, rtol=0.0, atol=1e-12)
+    assert np.allclose(volume_ratio, work.volume_ratio, rtol=1e-12)
+    assert np.allclose(smoothing_length, state.smoothing_length, rtol=1e-12)
+
+
+def test_a_boundary_that_moves_particles_makes_the_workspace_sum_over_the_positions():
+    """Where a boundary writes positions (a contact reset), dt Fdot would miss the move: F is
+    then summed over the positions at every step."""
+    plain = _scene("planar", seed=1)
+    assert not plain.workspace.positions_moved_by_boundaries
+    names = ("position", "velocity", "mass", "density", "smoothing_length", *_elastic().internal_fields)
+    simulation = mf.Simulation(
+        initial={name: plain.state.arrays[name] for name in names}, geometry=plain.geometry, basis=plain.basis,
+        material=plain.material, formulation=plain.formulation,
+        boundaries=[mf.boundaries.RigidAnvil(axis=1, position=-1.0)], time_step=plain.time_step,
+    )
+    state, work = simulation.state, simulation.workspace
+    assert work.positions_moved_by_boundaries
+    state.position[:, 1] *= 1.01  # a move that no velocity made
+    work.prepare(state, 1e-8)
+    assert work.deformation_gradient[:, 1, 1] == pytest.approx(1.01, rel=1e-9)

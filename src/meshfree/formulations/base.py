@@ -11,7 +11,9 @@ holds none of it.
 The system interface, in the order the central-difference step calls it:
 
 1. ``constrain_velocity(state)``: the boundaries' essential velocity conditions;
-2. ``prepare(state)``: kinematics at the new positions (basis, density, smoothing length);
+2. ``prepare(state, dt)``: kinematics at the new positions (basis, density, smoothing length),
+   which the drift moved by ``dt`` times the velocity (``dt=None``: positions set otherwise,
+   e.g. at time 0);
 3. ``first_order_rates(state)``: rates of the fields integrated to first order;
 4. ``update_material(state, dt)``: the constitutive update;
 5. ``acceleration(state, out)``: dU/dt at the end of the step, into ``out``;
@@ -75,7 +77,7 @@ class Workspace(abc.ABC):
     def constrain_velocity(self, state) -> None: ...
 
     @abc.abstractmethod
-    def prepare(self, state) -> None: ...
+    def prepare(self, state, dt=None) -> None: ...
 
     def first_order_rates(self, state) -> dict:
         return {}

@@ -118,7 +118,7 @@ class CollocationWorkspace(Workspace):
         )
         return Derivatives(self.basis, cloud, self.geometry, neighbors)
 
-    def prepare(self, state) -> None:
+    def prepare(self, state, dt=None) -> None:
         if self.formulation.total:
             self._prepare_total(state)
             return

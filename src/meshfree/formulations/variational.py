@@ -150,19 +150,22 @@ class SolidWorkspace(Workspace):
     reference_volume: np.ndarray  # V0 = m / rho_0 (ring volumes)
     reference_density: np.ndarray
     reference_smoothing_length: np.ndarray
-    offsets: np.ndarray
-    mirror_start: np.ndarray  # (n,): where the mirror-image pairs of each row begin
+    # The pair lists are unsigned (uint64 offsets, uint32 indices) so that the compiled loops
+    # index without the negative-index test: 25 % of a pair's time.
+    offsets: np.ndarray  # (n + 1,) uint64
+    mirror_start: np.ndarray  # (n,) uint64: where the mirror-image pairs of each row begin
     neighbour: np.ndarray  # (pairs,) uint32: the real particle k of each pair (a mirror's source)
-    # (pairs, 5) per pair: G_ik of the reference basis (d = 2 columns), then w_ik and w_ik X_ik
-    # (w_ik = kernel weight / |X_ik|^2, normalised); one record, so that a pair is one read.
-    pair_record: np.ndarray
+    # (5, pairs), one row per quantity, so that each streams contiguously: G_ik of the
+    # reference basis (R and Z components), w_ik, and w_ik X_ik (R and Z) (w_ik = kernel
+    # weight / |X_ik|^2, normalised).
+    pair_weights: np.ndarray
     hourglass_reference_moment: np.ndarray  # (n, d, d): sum_k w_ik X_ik (x) X_ik
     hourglass_reference_sum: np.ndarray  # (n, d): sum_k w_ik X_ik
     # The same pairs ordered by neighbour (the transpose), for the force gather.
-    transpose_offsets: np.ndarray
-    transpose_mirror_start: np.ndarray
+    transpose_offsets: np.ndarray  # uint64
+    transpose_mirror_start: np.ndarray  # uint64
     transpose_owner: np.ndarray  # uint32: the owner i of each pair
-    transpose_pair_record: np.ndarray  # (pairs, 3): G_ik, w_ik of each transposed pair
+    transpose_weights: np.ndarray  # (3, pairs): G_ik (R, Z) and w_ik of each transposed pair
     # Per-step results (buffers).
     deformation_gradient: np.ndarray
     inverse_deformation: np.ndarray
@@ -180,7 +183,9 @@ class SolidWorkspace(Workspace):
     viscous_pressure: np.ndarray
     heat: np.ndarray  # specific heat released in the step [J/kg]
     folded: np.ndarray
-    motion: np.ndarray  # (n, 4): x, v packed, so that a neighbour is one cache line
+    #: Whether a boundary writes positions: then F is summed over the positions every step
+    #: instead of advanced by dt Fdot (`prepare`).
+    positions_moved_by_boundaries: bool = False
     folded_count: int = 0
     kinematics: Kinematics | None = None
 
@@ -234,19 +239,21 @@ class SolidWorkspace(Workspace):
             real_count=n, on_axis=on_axis,
             reference_position=state.position.copy(), reference_volume=state.mass / state.density,
             reference_density=state.density.copy(), reference_smoothing_length=state.smoothing_length.copy(),
-            offsets=offsets, mirror_start=mirror_start.astype(np.int64), neighbour=real.astype(np.uint32),
-            pair_record=np.ascontiguousarray(np.column_stack([gradient_weights, hourglass_weights, weighted_separation])),
+            offsets=offsets.astype(np.uint64), mirror_start=mirror_start.astype(np.uint64),
+            neighbour=real.astype(np.uint32),
+            pair_weights=np.ascontiguousarray(np.vstack([gradient_weights.T, hourglass_weights, weighted_separation.T])),
             hourglass_reference_moment=reference_moment, hourglass_reference_sum=reference_sum,
-            transpose_offsets=transpose_offsets, transpose_mirror_start=transpose_mirror_start.astype(np.int64),
+            transpose_offsets=transpose_offsets.astype(np.uint64),
+            transpose_mirror_start=transpose_mirror_start.astype(np.uint64),
             transpose_owner=owners[order].astype(np.uint32),
-            transpose_pair_record=np.ascontiguousarray(np.column_stack([gradient_weights, hourglass_weights])[order]),
+            transpose_weights=np.ascontiguousarray(np.vstack([gradient_weights.T, hourglass_weights])[:, order]),
             deformation_gradient=np.zeros((n, dim, dim)), inverse_deformation=np.zeros((n, dim, dim)),
             deformation_rate=np.zeros((n, dim, dim)), hoop_stretch=np.ones(n), volume_ratio=np.ones(n),
             velocity_gradient=np.zeros((n, 3, 3)), divergence=np.zeros(n),
             hourglass_moment=np.zeros((n, dim, dim)), hourglass_sum=np.zeros((n, dim)), hourglass_power=np.zeros(n),
             hourglass_scale=np.zeros(n), owner_record=np.zeros((n, 11)), hoop_force=np.zeros(n),
             viscous_pressure=np.zeros(n), heat=np.zeros(n), folded=np.zeros(n, dtype=np.bool_),
-            motion=np.zeros((n, 4)),
+            positions_moved_by_boundaries=any("position" in boundary.writes for boundary in boundaries),
         )
         full = workspace.velocity_gradient
         workspace.kinematics = Kinematics(velocity_gradient=full[:, :dim, :dim], full_velocity_gradient=full,
@@ -274,13 +281,25 @@ class SolidWorkspace(Workspace):
         for boundary in self.boundaries:
             boundary.constrain_velocity(state, self.on_axis)
 
-    def prepare(self, state) -> None:
+    def prepare(self, state, dt=None) -> None:
         """F, Fdot, L, J at the current positions and velocities; density rho_0 / J and the
         smoothing length h_0 times the smallest principal stretch (the closest a neighbour can
-        now be, which sets the stable time step); the raw hourglass errors."""
-        _pack_motion(state.position, state.velocity, self.motion)
+        now be, which sets the stable time step); the raw hourglass errors.
+
+        ``dt`` is the drift since the last call (the positions moved by dt U): F then advances
+        as ``F + dt Fdot``, which is the sum over the new positions, ``sum_k x_ik (x) G_ik``
+        with ``x_ik`` moved by ``dt v_ik``, to round-off (the sum is linear in the positions),
+        and the pair loop reads the velocities alone. With ``dt=None`` (time 0, positions set
+        by hand), or where a boundary writes positions, F is summed over the positions."""
+        if dt is None or self.positions_moved_by_boundaries:
+            _deformation_gradient(state.position, self.offsets, self.mirror_start, self.neighbour, self.pair_weights,
+                                  self.deformation_gradient)
+            dt = 0.0
+        self._kinematics(state, float(dt))
+
+    def _kinematics(self, state, dt) -> None:
         self.folded_count = _kinematics(
-            self.motion, self.offsets, self.mirror_start, self.neighbour, self.pair_record,
+            state.velocity, state.position, dt, self.offsets, self.mirror_start, self.neighbour, self.pair_weights,
             self.hourglass_reference_moment, self.hourglass_reference_sum,
             self.formulation.hourglass is not None, self.reference_position, self.on_axis,
             self.axisymmetric, self.reference_smoothing_length, self.reference_density,
@@ -288,6 +307,16 @@ class SolidWorkspace(Workspace):
             self.volume_ratio, self.velocity_gradient, self.divergence, state.smoothing_length, state.density,
             self.hourglass_moment, self.hourglass_sum, self.hourglass_power, self.folded,
         )
+
+    def memory(self) -> dict:
+        """`Workspace.memory` and F, which is advanced from step to step (`prepare`)."""
+        return {**super().memory(), "deformation_gradient": np.array(self.deformation_gradient)}
+
+    def restore_memory(self, state, memory) -> None:
+        self.deformation_gradient[...] = memory["deformation_gradient"]
+        self._kinematics(state, 0.0)
+        self.divergence[...] = memory["divergence"]
+        self.on_axis[...] = memory["on_axis"]
 
     def update_material(self, state, dt) -> None:
         """The material's update, then the viscous pressure and the hourglass forces of this
@@ -316,7 +345,7 @@ class SolidWorkspace(Workspace):
         )
         _gather_forces(
             state.velocity, self.reference_position, self.transpose_offsets, self.transpose_mirror_start,
-            self.transpose_owner, self.transpose_pair_record, self.owner_record,
+            self.transpose_owner, self.transpose_weights, self.owner_record,
             self.hoop_force, self.hourglass_sum, self.hourglass_scale, hourglass,
             state.mass, self.on_axis, self.axisymmetric, out,
         )
@@ -338,7 +367,7 @@ class SolidWorkspace(Workspace):
 
 
 # ---------------------------------------------------------------------- compiled loops
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _row_part(offsets, mirror_start, row, part):
     """(start, stop, sign) of a row's direct pairs (part 0, sign 1) or of its mirror-image
     pairs (part 1, sign -1 on the R components)."""
@@ -348,46 +377,64 @@ def _row_part(offsets, mirror_start, row, part):
 
 
 @numba.njit(cache=True, parallel=True, fastmath={"contract"})
-def _kinematics(motion, offsets, mirror_start, neighbour, pair_record, reference_moment, reference_sum,
-                hourglass, reference_position, on_axis, axisymmetric, h0, rho0, F_out, Finv_out, Fdot_out, hoop_out,
-                J_out, L_out, divergence_out, h_out, density_out, moment_out, sum_out, power_out, folded):
-    """Per particle, in 2-D: F, F^-1, Fdot, the hoop stretch, J, the physical velocity
-    gradient L = Fdot F^-1 (with L_tt = Fdot_tt / F_tt), div U, rho_0 / J, h_0 times the
-    smallest principal stretch and, with ``hourglass``, the sums over the pairs of
-    w e (x) X, w e and w |e|^2 of the errors e_ik = Fdot_i X_ik - v_ik. They are expanded as
-    Fdot M - A, Fdot S - B and Fdot:(Fdot M) - 2 Fdot:A + C with the reference sums
-    M = sum w X (x) X, S = sum w X and the sums A = sum w v (x) X, B = sum w v,
-    C = sum w |v|^2 taken in the same pass as F. The pairs of a row from ``mirror_start`` on
-    are mirror images, (R, Z) -> (-R, Z): the row is walked in its two parts, each with its
-    sign. Returns how many particles have det F <= 0."""
-    n = motion.shape[0]
-    count = 0
-    for i in numba.prange(n):
+def _deformation_gradient(position, offsets, mirror_start, neighbour, pair_weights, F_out):
+    """F_i = sum_k (x_k - x_i) (x) G_ik over the pairs, the mirror images (from
+    ``mirror_start`` on) at (-R, Z)."""
+    G0, G1 = pair_weights[0], pair_weights[1]
+    for i in numba.prange(position.shape[0]):
         f00 = f01 = f10 = f11 = 0.0
-        d00 = d01 = d10 = d11 = 0.0
-        a00 = a01 = a10 = a11 = 0.0
-        b0 = b1 = 0.0
-        c_sum = 0.0
-        xi0, xi1, vi0, vi1 = motion[i, 0], motion[i, 1], motion[i, 2], motion[i, 3]
+        xi0, xi1 = position[i, 0], position[i, 1]
         for part in range(2):
             start, stop, s = _row_part(offsets, mirror_start, i, part)
             for p in range(start, stop):
                 k = neighbour[p]
-                dx0 = s * motion[k, 0] - xi0
-                dx1 = motion[k, 1] - xi1
-                dv0 = s * motion[k, 2] - vi0
-                dv1 = motion[k, 3] - vi1
-                g0, g1 = pair_record[p, 0], pair_record[p, 1]
+                dx0 = s * position[k, 0] - xi0
+                dx1 = position[k, 1] - xi1
+                g0, g1 = G0[p], G1[p]
                 f00 += dx0 * g0
                 f01 += dx0 * g1
                 f10 += dx1 * g0
                 f11 += dx1 * g1
+        F_out[i, 0, 0], F_out[i, 0, 1], F_out[i, 1, 0], F_out[i, 1, 1] = f00, f01, f10, f11
+
+
+@numba.njit(cache=True, parallel=True, fastmath={"contract"})
+def _kinematics(velocity, position, dt, offsets, mirror_start, neighbour, pair_weights, reference_moment,
+                reference_sum, hourglass, reference_position, on_axis, axisymmetric, h0, rho0, F, Finv_out, Fdot_out,
+                hoop_out, J_out, L_out, divergence_out, h_out, density_out, moment_out, sum_out, power_out, folded):
+    """Per particle, in 2-D: Fdot, F advanced to ``F + dt Fdot`` (in place), F^-1, the hoop
+    stretch, J, the physical velocity gradient L = Fdot F^-1 (with L_tt = Fdot_tt / F_tt),
+    div U, rho_0 / J, h_0 times the smallest principal stretch and, with ``hourglass``, the
+    sums over the pairs of w e (x) X, w e and w |e|^2 of the errors e_ik = Fdot_i X_ik - v_ik.
+    They are expanded as Fdot M - A, Fdot S - B and Fdot:(Fdot M) - 2 Fdot:A + C with the
+    reference sums M = sum w X (x) X, S = sum w X and the sums A = sum w v (x) X,
+    B = sum w v, C = sum w |v|^2 taken in the same pass as Fdot. The pairs of a row from
+    ``mirror_start`` on are mirror images, (R, Z) -> (-R, Z): the row is walked in its two
+    parts, each with its sign. A particle with det F <= 0 is flagged in ``folded`` (its F is
+    kept; the rest is computed with F = I, Fdot = 0, so that nothing downstream divides by
+    zero before the run stops). Returns how many particles are folded."""
+    n = velocity.shape[0]
+    G0, G1, W, WX0, WX1 = pair_weights[0], pair_weights[1], pair_weights[2], pair_weights[3], pair_weights[4]
+    count = 0
+    for i in numba.prange(n):
+        d00 = d01 = d10 = d11 = 0.0
+        a00 = a01 = a10 = a11 = 0.0
+        b0 = b1 = 0.0
+        c_sum = 0.0
+        vi0, vi1 = velocity[i, 0], velocity[i, 1]
+        for part in range(2):
+            start, stop, s = _row_part(offsets, mirror_start, i, part)
+            for p in range(start, stop):
+                k = neighbour[p]
+                dv0 = s * velocity[k, 0] - vi0
+                dv1 = velocity[k, 1] - vi1
+                g0, g1 = G0[p], G1[p]
                 d00 += dv0 * g0
                 d01 += dv0 * g1
                 d10 += dv1 * g0
                 d11 += dv1 * g1
                 if hourglass:
-                    w, wx0, wx1 = pair_record[p, 2], pair_record[p, 3], pair_record[p, 4]
+                    w, wx0, wx1 = W[p], WX0[p], WX1[p]
                     a00 += dv0 * wx0
                     a01 += dv0 * wx1
                     a10 += dv1 * wx0
@@ -395,6 +442,11 @@ def _kinematics(motion, offsets, mirror_start, neighbour, pair_record, reference
                     b0 += w * dv0
                     b1 += w * dv1
                     c_sum += w * (dv0 * dv0 + dv1 * dv1)
+        f00 = F[i, 0, 0] + dt * d00
+        f01 = F[i, 0, 1] + dt * d01
+        f10 = F[i, 1, 0] + dt * d10
+        f11 = F[i, 1, 1] + dt * d11
+        F[i, 0, 0], F[i, 0, 1], F[i, 1, 0], F[i, 1, 1] = f00, f01, f10, f11
         det = f00 * f11 - f01 * f10
         folded[i] = False
         if not det > 0.0:
@@ -412,9 +464,8 @@ def _kinematics(motion, offsets, mirror_start, neighbour, pair_record, reference
                 hoop = f00
                 hoop_rate = d00
             else:
-                hoop = xi0 / reference_position[i, 0]
+                hoop = position[i, 0] / reference_position[i, 0]
                 hoop_rate = vi0 / reference_position[i, 0]
-        F_out[i, 0, 0], F_out[i, 0, 1], F_out[i, 1, 0], F_out[i, 1, 1] = f00, f01, f10, f11
         Finv_out[i, 0, 0], Finv_out[i, 0, 1], Finv_out[i, 1, 0], Finv_out[i, 1, 1] = g00, g01, g10, g11
         Fdot_out[i, 0, 0], Fdot_out[i, 0, 1], Fdot_out[i, 1, 0], Fdot_out[i, 1, 1] = d00, d01, d10, d11
         hoop_out[i] = hoop
@@ -526,7 +577,7 @@ def _weighted_stress(deviatoric, pressure, viscous_pressure, Finv, hoop, J, V0, 
 
 @numba.njit(cache=True, parallel=True, fastmath={"contract"})
 def _gather_forces(velocity, reference_position, transpose_offsets, transpose_mirror_start, transpose_owner,
-                   transpose_pair_record, record, hoop_force, hourglass_sum, hourglass_scale, hourglass, mass, on_axis,
+                   transpose_weights, record, hoop_force, hourglass_sum, hourglass_scale, hourglass, mass, on_axis,
                    axisymmetric, out):
     """a_k = f_k / m_k with f_k = -sum_i (V0 P)_i G_ik - hoop + the hourglass terms
     w_ik c_i e_ik of each owner i - c_k sum_j w_kj e_kj, gathered over the transposed pairs
@@ -542,6 +593,7 @@ def _gather_forces(velocity, reference_position, transpose_offsets, transpose_mi
               - sum w c (Fdot X - v)_Z
     """
     n = mass.size
+    G0, G1, W = transpose_weights[0], transpose_weights[1], transpose_weights[2]
     for k in numba.prange(n):
         stress0 = stress1 = 0.0
         rr = rz = zr = zz = 0.0  # sums of w c Fdot, with the signs above
@@ -551,11 +603,11 @@ def _gather_forces(velocity, reference_position, transpose_offsets, transpose_mi
             start, stop, s = _row_part(transpose_offsets, transpose_mirror_start, k, part)
             for t in range(start, stop):
                 i = transpose_owner[t]
-                g0, g1 = transpose_pair_record[t, 0], transpose_pair_record[t, 1]
+                g0, g1 = G0[t], G1[t]
                 stress0 += s * (record[i, 0] * g0 + record[i, 1] * g1)
                 stress1 += record[i, 2] * g0 + record[i, 3] * g1
                 if hourglass:
-                    w = transpose_pair_record[t, 2]
+                    w = W[t]
                     sw = s * w
                     rr += w * record[i, 4]
                     rz += sw * record[i, 5]
@@ -578,10 +630,3 @@ def _gather_forces(velocity, reference_position, transpose_offsets, transpose_mi
                 f0 = 0.0
         out[k, 0] = f0 / mass[k]
         out[k, 1] = f1 / mass[k]
-
-
-@numba.njit(cache=True, parallel=True)
-def _pack_motion(position, velocity, motion):
-    for i in numba.prange(motion.shape[0]):
-        motion[i, 0], motion[i, 1] = position[i, 0], position[i, 1]
-        motion[i, 2], motion[i, 3] = velocity[i, 0], velocity[i, 1]
