@@ -61,6 +61,12 @@ class IdealGasEOS(EOS):
         # simulation's health check through the density and energy it produces.
         return np.sqrt(np.maximum(self.gamma * (self.gamma - 1.0) * specific_energy, 0.0))
 
+    def state_into(self, density, specific_energy, pressure, sound_speed) -> None:
+        """`pressure` and `sound_speed` into the given arrays in one compiled pass (the same
+        operations, no temporaries)."""
+        _ideal_gas_state(density, specific_energy, self.gamma - 1.0, self.gamma * (self.gamma - 1.0), pressure,
+                         sound_speed)
+
 
 @frozen(kw_only=True)
 class LinearBulk(EOS):
@@ -81,6 +87,14 @@ class LinearBulk(EOS):
 
     def pressure_into(self, density, specific_energy, out) -> None:
         _linear_bulk_pressure(density, self.bulk_modulus, self.reference_density, out)
+
+
+@numba.njit(cache=True, parallel=True)
+def _ideal_gas_state(density, specific_energy, gamma_minus_one, gamma_gamma_minus_one, pressure, sound_speed):
+    """P = (gamma - 1) rho e (eq. 4.4) and c = sqrt(max(gamma (gamma - 1) e, 0)) per particle."""
+    for p in numba.prange(density.size):
+        pressure[p] = gamma_minus_one * density[p] * specific_energy[p]
+        sound_speed[p] = np.sqrt(max(gamma_gamma_minus_one * specific_energy[p], 0.0))
 
 
 @numba.njit(cache=True, parallel=True)

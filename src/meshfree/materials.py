@@ -129,6 +129,9 @@ class IdealGas(Material):
     eos: EOS = field(factory=lambda: IdealGasEOS(gamma=5.0 / 3.0), validator=validators.instance_of(EOS))
 
     def update(self, state, kinematics, dt):
+        if type(self.eos) is IdealGasEOS:  # compiled, with the same operations
+            self.eos.state_into(state.density, state.specific_energy, state.pressure, state.sound_speed)
+            return
         energy = _energy(state, self.eos)
         state.pressure[...] = self.eos.pressure(state.density, energy)
         state.sound_speed[...] = self.eos.sound_speed(state.density, energy)

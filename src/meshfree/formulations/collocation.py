@@ -20,6 +20,7 @@ import numpy as np
 from attrs import field, frozen, validators
 
 from ..balance import BalanceLaws
+from ..components import boolean
 from ..integrators import kinetic_energy
 from ..derivatives import Derivatives, MappedDerivatives, mirrored_cloud
 from ..neighbors import NeighborCache
@@ -33,6 +34,9 @@ class _Collocation(Formulation):
     balance: BalanceLaws = field(factory=BalanceLaws, validator=validators.instance_of(BalanceLaws))
     #: Relative skin of the reused neighbour lists (0 rebuilds them every step).
     neighbor_skin: float = field(default=0.1, converter=float, validator=validators.ge(0.0))
+    #: Run the compiled gas step where the scene allows it (`meshfree.formulations.gas`);
+    #: False takes the generic path. The two agree to round-off.
+    compiled: bool = field(default=True, validator=boolean)
 
     total = False
 
@@ -49,6 +53,10 @@ class _Collocation(Formulation):
         return self.balance.evolves - ({"density"} if self.total else set())
 
     def workspace(self, state, *, geometry, basis, material, boundaries, smoother):
+        from .gas import GasWorkspace, compiled_gas_step_refusal
+
+        if self.compiled and compiled_gas_step_refusal(self, state, geometry, material, smoother) is None:
+            return GasWorkspace(self, state, geometry, basis, material, boundaries, smoother)
         return CollocationWorkspace(self, state, geometry, basis, material, boundaries, smoother)
 
 
@@ -61,6 +69,8 @@ class UpdatedLagrangian(_Collocation):
     balance : the balance laws (default mass, momentum and energy, no artificial dissipation).
     neighbor_skin : neighbour lists are built with the radius enlarged by this factor and
         reused while no particle can have come into a support unseen.
+    compiled : the compiled gas step of `TotalLagrangian` where the scene allows it (no
+        effect here: the updated form always takes the generic path).
     """
 
 
@@ -192,13 +202,16 @@ class CollocationWorkspace(Workspace):
             # A smoother that deposits what it removes as internal energy loses none.
             deposits = getattr(self.smoother, "conserve_energy", False)
             before = None if deposits else kinetic_energy(state)
-            self.smoother.apply(state, self.derivatives)
+            self._smooth(state)
             if before is not None:
                 self._account_removal("smoothing", before, state)
         before = kinetic_energy(state)
         for boundary in self.boundaries:
             boundary.after_step(state, self.on_axis)
         self._account_removal("contact resets", before, state)
+
+    def _smooth(self, state) -> None:
+        self.smoother.apply(state, self.derivatives)
 
     def problem(self, state):
         folded = getattr(self.derivatives, "folded", ())

@@ -1,0 +1,130 @@
+"""The compiled gas step of the total-Lagrangian formulation gives the generic path's answer
+step by step, to round-off, in every one-dimensional geometry and with every optional
+component it takes; other scenes take the generic path, and the reason is named."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import meshfree as mf
+from meshfree.formulations.gas import GasWorkspace, compiled_gas_step_refusal
+
+GEOMETRIES = {"planar": lambda: mf.geometry.Planar(dimension=1), "cylindrical": mf.geometry.CylindricalRadial,
+              "spherical": mf.geometry.SphericalRadial}
+
+
+def _scene(geometry="cylindrical", *, compiled=True, viscosity=True, smoothing="deposit", seed=0, particles=60,
+           material=None, balance=None, failure_directory="."):
+    """Noh's gas with random perturbations: nearly cold, converging at about unit speed, on
+    a jittered cloud; it shocks at the axis, so that the viscosity and the smoothing act."""
+    rng = np.random.default_rng(seed)
+    geometry_object = GEOMETRIES[geometry]()
+    radius = np.linspace(0.0, 1.0, particles)
+    spacing = radius[1] - radius[0]
+    points = radius + 0.2 * spacing * rng.uniform(-1.0, 1.0, particles) * (radius > 0) * (radius < 1)
+    velocity = np.where(radius > 0.0, -1.0 + 0.05 * rng.standard_normal(particles), 0.0)
+    smoother = {
+        "deposit": mf.smoothers.ConservativeSmoothing(coefficient=0.3, fields=("velocity",), conserve_energy=True),
+        "plain": mf.smoothers.ConservativeSmoothing(coefficient=0.2, fields=("velocity",)),
+        None: None,
+    }[smoothing]
+    if balance is None:
+        balance = mf.balance.BalanceLaws(artificial_viscosity=mf.dissipation.CompressionViscosity() if viscosity else None)
+    return mf.Simulation(
+        initial={"position": points[:, None], "velocity": velocity[:, None],
+                 "mass": geometry_object.lattice_volumes(radius[:, None], spacing, [0.0], [1.0]),
+                 "density": np.ones(particles), "specific_energy": 1e-3 * rng.uniform(size=particles),
+                 "smoothing_length": 1.5 * spacing},
+        geometry=geometry_object, basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+        material=material or mf.materials.IdealGas(),
+        formulation=mf.formulations.TotalLagrangian(balance=balance, compiled=compiled),
+        boundaries=[mf.boundaries.SymmetryAxis(mirror=geometry != "planar")], smoother=smoother,
+        failure_directory=failure_directory,
+    )
+
+
+def _run(simulation, steps):
+    """Run ``steps`` steps; a run that goes unstable (the paper's configuration without a
+    viscosity reaches the axis) returns what stopped it."""
+    try:
+        simulation.run(1.0, max_steps=steps, progress=False)
+    except mf.simulation.SimulationUnstable as error:
+        return (error.step, error.particle, error.field)
+    return None
+
+
+@pytest.fixture(scope="module")
+def failure_directory(tmp_path_factory):
+    return tmp_path_factory.mktemp("unstable")
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), geometry=st.sampled_from(sorted(GEOMETRIES)), viscosity=st.booleans(),
+       smoothing=st.sampled_from(["deposit", "plain", None]), steps=st.integers(1, 40))
+def test_the_compiled_step_is_the_generic_step_to_round_off(seed, geometry, viscosity, smoothing, steps,
+                                                            failure_directory):
+    """Both paths take the same steps and stop, if they stop, at the same step and particle."""
+    options = dict(viscosity=viscosity, smoothing=smoothing, seed=seed, failure_directory=failure_directory)
+    compiled, generic = _scene(geometry, **options), _scene(geometry, compiled=False, **options)
+    assert isinstance(compiled.workspace, GasWorkspace)
+    assert not isinstance(generic.workspace, GasWorkspace)
+    assert _run(compiled, steps) == _run(generic, steps)
+    assert compiled.state.step == generic.state.step
+    for name, values in generic.state.arrays.items():
+        scale = max(float(np.abs(values).max()), 1e-300)
+        assert np.abs(compiled.state.arrays[name] - values).max() <= 1e-11 * scale, name
+    for name, value in generic.energy_account().items():
+        assert compiled.energy_account()[name] == pytest.approx(value, rel=1e-11, abs=1e-14), name
+    # What components read between steps is the generic path's too.
+    assert np.allclose(compiled.workspace.divergence, generic.workspace.divergence, rtol=1e-11, atol=1e-12)
+    assert np.allclose(compiled.workspace.derivatives.deformation_gradient,
+                       generic.workspace.derivatives.deformation_gradient, rtol=1e-12)
+
+
+def test_noh_runs_the_compiled_step_and_keeps_the_energy_of_the_generic_one():
+    from meshfree.problems import noh
+
+    simulation = noh.build(particles=100)
+    assert isinstance(simulation.workspace, GasWorkspace)
+    simulation.run(0.1, progress=False)
+    assert abs(simulation.energy_account()["error"]) < 0.01
+
+
+@pytest.mark.parametrize("change, reason", [
+    (dict(balance=mf.balance.BalanceLaws(heat_conduction=mf.dissipation.ArtificialHeatConduction())), "heat conduction"),
+    (dict(balance=mf.balance.BalanceLaws(energy=False)), "energy balance is off"),
+    (dict(material=mf.materials.IdealGas(eos=mf.eos.LinearBulk(bulk_modulus=1.0, reference_density=1.0))),
+     "is not IdealGas on IdealGasEOS"),
+])
+def test_scenes_the_compiled_step_does_not_cover_take_the_generic_path(change, reason):
+    simulation = _scene(**change)
+    assert type(simulation.workspace).__name__ == "CollocationWorkspace"
+    refusal = compiled_gas_step_refusal(simulation.formulation, simulation.state, simulation.geometry,
+                                        simulation.material, simulation.smoother)
+    assert reason in refusal
+
+
+def test_a_subclassed_gas_takes_the_generic_path():
+    class StiffenedGas(mf.materials.IdealGas):
+        pass
+
+    assert type(_scene(material=StiffenedGas()).workspace).__name__ == "CollocationWorkspace"
+
+
+def test_a_folded_neighbourhood_is_reported_by_the_compiled_step():
+    """Particles 16-25 in reverse order: dx/dX < 0 there."""
+    simulation = _scene(smoothing=None)
+    state = simulation.state
+    state.position[16:26, 0] = state.position[16:26, 0][::-1].copy()
+    simulation.workspace.prepare(state)
+    found = simulation.workspace.problem(state)
+    assert found is not None and found[1] == "deformation gradient" and found[0] in range(15, 27)
+    assert "det F" in found[2]
+
+
+def test_the_switch_must_be_a_boolean():
+    with pytest.raises(TypeError, match="TotalLagrangian.compiled must be True or False, got 'yes'"):
+        mf.formulations.TotalLagrangian(compiled="yes")
