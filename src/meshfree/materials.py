@@ -442,9 +442,11 @@ def _general_trial_stress(p, gradient, stress, shear_modulus, dt, trial, equival
 @numba.njit(cache=True)
 def _in_plane(p, gradient, stress):
     """Whether particle p's velocity gradient and stress have no out-of-plane shear."""
-    return (gradient[p, 0, 2] == 0.0 and gradient[p, 2, 0] == 0.0 and gradient[p, 1, 2] == 0.0
-            and gradient[p, 2, 1] == 0.0 and stress[p, 0, 2] == 0.0 and stress[p, 1, 2] == 0.0
-            and stress[p, 2, 0] == 0.0 and stress[p, 2, 1] == 0.0)
+    # One sum of magnitudes (zero exactly when all eight are; NaN takes the general path)
+    # instead of eight branches: the test is taken for every particle of every step.
+    out_of_plane = (abs(gradient[p, 0, 2]) + abs(gradient[p, 2, 0]) + abs(gradient[p, 1, 2]) + abs(gradient[p, 2, 1])
+                    + abs(stress[p, 0, 2]) + abs(stress[p, 1, 2]) + abs(stress[p, 2, 0]) + abs(stress[p, 2, 1]))
+    return out_of_plane == 0.0
 
 
 @numba.njit(cache=True)
@@ -464,7 +466,7 @@ def _in_plane_power_and_energy(s00, s01, s10, s11, s22, L00, L01, L10, L11, L22)
     return power, energy
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _in_plane_johnson_cook(p, gradient, density, shear_modulus, dt, A, B, n_exponent, C, reference_rate, m,
                            room_temperature, melt_temperature, heating, stress, plastic_strain, plastic_work,
                            temperature):
@@ -482,7 +484,6 @@ def _in_plane_johnson_cook(p, gradient, density, shear_modulus, dt, A, B, n_expo
     else:
         yield_stress = _johnson_cook_of(plastic_strain[p], rate, temperature[p], A, B, n_exponent, C, reference_rate,
                                         m, room_temperature, melt_temperature)
-    power_before, energy_before = _in_plane_power_and_energy(s00, s01, s10, s11, s22, L00, L01, L10, L11, L22)
     plastic = equivalent > yield_stress
     ratio = yield_stress / equivalent if plastic else 1.0
     v00, v01, v10, v11, v22 = ratio * t00, ratio * t01, ratio * t10, ratio * t11, ratio * t22
@@ -490,8 +491,9 @@ def _in_plane_johnson_cook(p, gradient, density, shear_modulus, dt, A, B, n_expo
         for j in range(3):
             stress[p, i, j] = 0.0
     stress[p, 0, 0], stress[p, 0, 1], stress[p, 1, 0], stress[p, 1, 1], stress[p, 2, 2] = v00, v01, v10, v11, v22
-    power_after, energy_after = _in_plane_power_and_energy(v00, v01, v10, v11, v22, L00, L01, L10, L11, L22)
-    if plastic:
+    if plastic:  # the stress powers are needed for the plastic work only
+        power_before, energy_before = _in_plane_power_and_energy(s00, s01, s10, s11, s22, L00, L01, L10, L11, L22)
+        power_after, energy_after = _in_plane_power_and_energy(v00, v01, v10, v11, v22, L00, L01, L10, L11, L22)
         plastic_strain[p] += (equivalent - yield_stress) / (3.0 * shear_modulus)
         work = (0.5 * (power_before + power_after) * dt
                 - (energy_after - energy_before) / (4.0 * shear_modulus)) / density[p]

@@ -455,20 +455,16 @@ def _all_finite(arrays):
     return total == 0.0
 
 
-@numba.njit(cache=True, parallel=True, fastmath={"reassoc"})
+@numba.njit(cache=True, fastmath={"reassoc"})
 def _copy_checking_finite(source, target):
-    """target[:] = source, and whether every value is finite (`_all_finite`), in one
-    parallel pass over the block."""
-    n = source.size
-    chunks = 64
+    """target[:] = source, and whether every value is finite (`_all_finite`), in one pass
+    over the block (one thread: the pass is bound by memory; split between the threads it
+    measured no faster on test 7)."""
     total = 0.0
-    for chunk in numba.prange(chunks):
-        partial = 0.0
-        for k in range(chunk * n // chunks, (chunk + 1) * n // chunks):
-            value = source[k]
-            target[k] = value
-            partial += value * 0.0
-        total += partial
+    for k in range(source.size):
+        value = source[k]
+        target[k] = value
+        total += value * 0.0
     return total == 0.0
 
 
