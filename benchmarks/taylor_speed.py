@@ -1,8 +1,9 @@
 """Benchmark: test 7 at the paper's resolution (20 x 191 particles) to 100 us.
 
 Reports the wall time and particle-steps per second; ``--parts`` adds where a step's time
-goes (cProfile over 1000 steps, own time grouped by the component that owns each function;
-the profiler's own overhead falls mostly on the Python glue).
+goes: a second run in which every compiled loop of the step is timed around its call
+(the timers cost about 1 us a call, which is counted in the Python glue), grouped by the
+part of the step it does.
 
     python benchmarks/taylor_speed.py [--end-time 100e-6] [--parts]
 """
@@ -10,30 +11,42 @@ the profiler's own overhead falls mostly on the Python glue).
 from __future__ import annotations
 
 import argparse
-import cProfile
-import pstats
 import time
+from collections import defaultdict
 
-#: Which part of the step each function belongs to, by (module suffix, function) prefix.
-PARTS = (
-    ("kinematics (F, L, rho, h, hourglass sums)", ("variational.py", ("_kinematics", "_deformation_gradient"))),
-    ("material (EOS, trial stress, flow stress, return)", ("materials.py", None)),
-    ("material (EOS, trial stress, flow stress, return)", ("eos.py", None)),
-    ("dissipation and weighted stress", ("variational.py", ("_dissipation", "_weighted_stress"))),
-    ("force gather", ("variational.py", ("_gather_forces",))),
-    ("boundaries (axis, anvil)", ("boundaries.py", None)),
-    ("kick and drift", ("integrators.py", ("_add_scaled",))),
-    ("time step", ("timestepping.py", ("_smallest_crossing_time",))),
-    ("health check and last good state", ("simulation.py", ("_all_finite", "_first_negative"))),
-    ("health check and last good state", ("particles.py", ("copy_to",))),
+#: The compiled loops of a step: (module, function, the part of the step it does).
+LOOPS = (
+    ("meshfree.formulations.variational", "_kinematics", "kinematics: Fdot, F, L, rho, h, div U, hourglass sums"),
+    ("meshfree.formulations.variational", "_gather_forces", "force gather over the transposed pairs"),
+    ("meshfree.materials", "_johnson_cook_update", "material: EOS, trial stress, flow stress, return, plastic work"),
+    ("meshfree.simulation", "_copy_checking_finite", "health check while copying the state to the spare buffer"),
+    ("meshfree.formulations.variational", "_weighted_stress", "weighted Piola stress per particle"),
+    ("meshfree.formulations.variational", "_dissipation", "bulk and hourglass viscosity and their heat"),
+    ("meshfree.integrators", "_add_scaled", "kick and drift"),
+    ("meshfree.materials", "_add_scaled", "heat into temperature"),
+    ("meshfree.timestepping", "_smallest_crossing_time", "time step"),
+    ("meshfree.boundaries", "_add_penalty_force", "boundaries: axis, anvil"),
+    ("meshfree.boundaries", "_mark_below", "boundaries: axis, anvil"),
+    ("meshfree.boundaries", "_zero_where", "boundaries: axis, anvil"),
+    ("meshfree.simulation", "_first_negative", "positivity checks"),
 )
 
 
-def _part(filename, function):
-    for part, (module, functions) in PARTS:
-        if filename.endswith(module) and (functions is None or function in functions):
-            return part
-    return "Python glue between the loops"
+def _timed_loops(totals):
+    """Wrap every loop of `LOOPS` in its module so that its calls add to ``totals``."""
+    import importlib
+
+    def timed(function, part):
+        def call(*arguments, **keywords):
+            start = time.perf_counter()
+            result = function(*arguments, **keywords)
+            totals[part] += time.perf_counter() - start
+            return result
+        return call
+
+    for module_name, name, part in LOOPS:
+        module = importlib.import_module(module_name)
+        setattr(module, name, timed(getattr(module, name), part))
 
 
 def main() -> None:
@@ -55,21 +68,23 @@ def main() -> None:
     print(f"test 7, {n} particles, {steps} steps to {simulation.state.time * 1e6:.1f} us: {wall:.1f} s, "
           f"{wall / steps * 1e3:.3f} ms/step, {n * steps / wall:.3e} particle-steps/s")
     if arguments.parts:
+        totals = defaultdict(float)
+        _timed_loops(totals)
         profiled = taylor.build()
-        profiled.run(2e-6, progress=False)
-        profiler = cProfile.Profile()
-        profiler.enable()
-        profiled.run(1.0, max_steps=1000, progress=False)
-        profiler.disable()
-        totals: dict[str, float] = {}
-        for (filename, _, function), (_, _, own, _, _) in pstats.Stats(profiler).stats.items():
-            part = _part(filename, function)
-            totals[part] = totals.get(part, 0.0) + own
-        whole = sum(totals.values())
-        print("\n| part of a step | time [us] | share |\n| --- | --- | --- |")
+        profiled.run(0.1e-6, progress=False)
+        totals.clear()
+        first = profiled.state.step
+        start = time.perf_counter()
+        profiled.run(arguments.end_time, progress=False)
+        whole = time.perf_counter() - start
+        count = profiled.state.step - first
+        totals["Python between the loops"] = whole - sum(totals.values())
+        print(f"\nwhere a step goes, averaged over the {count} steps to {arguments.end_time * 1e6:g} us "
+              f"(timed run: {whole / count * 1e6:.0f} us a step)\n")
+        print("| part of a step | time [us] | share |\n| --- | --- | --- |")
         for part, seconds in sorted(totals.items(), key=lambda item: -item[1]):
-            print(f"| {part} | {seconds / 1000 * 1e6:.0f} | {100 * seconds / whole:.0f} % |")
-        print(f"| whole step (under the profiler) | {whole / 1000 * 1e6:.0f} | |")
+            print(f"| {part} | {seconds / count * 1e6:.0f} | {100 * seconds / whole:.0f} % |")
+        print(f"| whole step | {whole / count * 1e6:.0f} | |")
 
 
 if __name__ == "__main__":

@@ -300,3 +300,21 @@ def test_the_energy_check_needs_a_positive_gain_and_a_whole_number_of_steps():
         simulation.maximum_energy_gain = -0.1
     with pytest.raises(TypeError, match="energy_check_every"):
         simulation.energy_check_every = 2.5
+
+
+def test_blas_runs_on_one_thread_while_the_simulation_runs():
+    """numpy's BLAS threads would spin on the cores of the step's parallel loops after any
+    dot product in a callback: run() holds BLAS to one thread and gives back the setting."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def blas_threads():
+        return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+    seen = []
+    simulation = mf.Simulation(**_gas_scene())
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        assert before and set(before) == {2}
+        simulation.run(1.0, max_steps=3, progress=False, callbacks=[lambda s: seen.append(blas_threads())])
+        assert len(seen) == 3 and all(threads == [1] * len(before) for threads in seen)
+        assert blas_threads() == before

@@ -20,6 +20,7 @@ from typing import Callable, Mapping, Sequence
 import numba
 import numpy as np
 from attrs import define, field, validators
+from threadpoolctl import ThreadpoolController
 
 from .basis import BasisBuilder, IllConditionedMomentMatrix, NonFiniteField
 from .boundaries import Boundary
@@ -330,6 +331,12 @@ class Simulation:
         energy_checked = state.copy() if self._energy_check_on() else None  # the last state that passed the check
         fields = _flat_views(state)  # made once: the health check runs over them
         taken = 0
+        # The step's loops are numba's, on every core. A BLAS call of numpy between them (a
+        # dot product in a callback or an energy account) would start OpenBLAS's own threads,
+        # which keep spinning on the same cores after the call and stall every parallel loop
+        # that follows: seven times slower on a 36 661-particle rod. BLAS runs on one thread
+        # while the simulation runs.
+        blas = _thread_pools().limit(limits=1, user_api="blas")
         try:
             while state.time < end_time * (1.0 - 1e-12) and (max_steps is None or taken < max_steps):
                 stable_dt = self.time_step(state, workspace.divergence)
@@ -380,6 +387,7 @@ class Simulation:
                     break
             finished = stopping or not state.time < end_time * (1.0 - 1e-12)
         finally:
+            blas.restore_original_limits()
             if bar is not None:
                 bar.close(finished)
         return state
@@ -436,6 +444,17 @@ class Simulation:
         for observer, entry in zip(observers, memory["observers"]):
             if entry["memory"] is not None:
                 observer.restore_memory(entry["memory"])
+
+
+_CONTROLLER = []
+
+
+def _thread_pools() -> ThreadpoolController:
+    """The process's native thread pools (BLAS, OpenMP), inspected once: numpy's BLAS is
+    loaded with numpy, before any simulation runs."""
+    if not _CONTROLLER:
+        _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0]
 
 
 def _flat_views(state):

@@ -41,3 +41,26 @@ def test_scaling_fit_recovers_the_exponent_and_the_memory_per_particle():
     fit = run._scaling_fit(rows)
     assert fit["slope"] == pytest.approx(1.05, rel=1e-9)
     assert fit["bytes_per_particle"] == pytest.approx(1500.0, rel=1e-9)
+
+
+def test_the_parts_of_the_taylor_step_are_timed_around_the_loops_they_name(monkeypatch, capsys):
+    """`taylor_speed.py --parts` wraps every loop it names (a renamed or removed loop fails
+    here) and every one of them runs in a step of test 7."""
+    speed = _module("taylor_speed")
+    monkeypatch.setattr("sys.argv", ["taylor_speed.py", "--end-time", "0.5e-6", "--parts"])
+    import importlib
+
+    originals = [(importlib.import_module(module), name, getattr(importlib.import_module(module), name))
+                 for module, name, _ in speed.LOOPS]
+    try:
+        speed.main()
+    finally:
+        for module, name, function in originals:
+            setattr(module, name, function)
+    rows = {line.split(" | ")[0].lstrip("| "): float(line.split(" | ")[1])
+            for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "---" not in line
+            and not line.startswith("| part")}
+    for _, _, part in speed.LOOPS:
+        assert part in rows
+    assert rows["kinematics: Fdot, F, L, rho, h, div U, hourglass sums"] > 0
+    assert rows["force gather over the transposed pairs"] > 0
