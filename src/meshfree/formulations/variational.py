@@ -151,7 +151,7 @@ class SolidWorkspace(Workspace):
     reference_density: np.ndarray
     reference_smoothing_length: np.ndarray
     # The pair lists are unsigned (uint64 offsets, uint32 indices) so that the compiled loops
-    # index without the negative-index test: 25 % of a pair's time.
+    # index without the negative-index test (a fifth of a pair's time on one thread).
     offsets: np.ndarray  # (n + 1,) uint64
     mirror_start: np.ndarray  # (n,) uint64: where the mirror-image pairs of each row begin
     neighbour: np.ndarray  # (pairs,) uint32: the real particle k of each pair (a mirror's source)
