@@ -142,3 +142,19 @@ def test_paper_noh_run_against_the_exact_solution(tmp_path):
     assert abs(msph["total_energy_relative_change"]) < 0.01
     # The higher-order basis is the more accurate one.
     assert msph["l1_density"] < summaries["cspm"]["l1_density"] < summaries["sph"]["l1_density"]
+
+
+def test_a_sweep_case_whose_warm_up_fails_writes_nothing_where_it_runs(tmp_path, monkeypatch):
+    """`noh.case` warms the compiled loops with a 10-particle run of the same components;
+    this jittered cloud (jitter 0.2, seed 2) is stable at 800 particles but not at 10. The
+    warm-up's last good state must not land in the working directory, over a user's own."""
+    from meshfree.simulation import SimulationUnstable
+
+    with pytest.raises(SimulationUnstable):
+        noh.build(particles=10, jitter=0.2, seed=2, failure_directory=tmp_path / "probe").run(0.6, progress=False)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    result = noh.case({"particles": 800, "jitter": 0.2, "seed": 2})
+    assert result["time"] == pytest.approx(0.6, rel=1e-12)
+    assert list(work.iterdir()) == []

@@ -26,6 +26,7 @@ hourglass and bulk viscosities, as `meshfree taylor` uses it.
 
 from __future__ import annotations
 
+import tempfile
 import time as clock
 
 import numpy as np
@@ -133,9 +134,13 @@ def run(*, progress: bool = False, simulation: Simulation | None = None, **scene
 def case(parameters: dict) -> dict:
     """One bar run as a sweep task: ``parameters`` are keywords of `build`. A run of the
     coarsest bar with the same components goes first, untimed, so that the wall time is the
-    run's own and not that of loading the compiled loops."""
-    try:
-        run(**{**parameters, "particles": 11})
-    except (SimulationUnstable, ValueError):
-        pass  # the warm-up's own fate (too few particles for the basis, say) says nothing about the run
+    run's own and not that of loading the compiled loops; it writes nothing where the run
+    writes."""
+    # The warm-up's own fate (too few particles for the basis, say) says nothing about the
+    # run; a state it leaves when it fails goes to a scratch directory, not over the user's.
+    with tempfile.TemporaryDirectory() as scratch:
+        try:
+            run(**{**parameters, "particles": 11, "failure_directory": scratch})
+        except (SimulationUnstable, ValueError):
+            pass
     return run(**parameters)[1]

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import tempfile
 import time as clock
 
 from ...simulation import SimulationUnstable
@@ -22,13 +23,17 @@ def case(parameters: dict) -> dict:
     """One Noh run as a sweep task: ``parameters`` are keywords of `build` and ``end_time``
     (default 0.6). Returns the summary of `analyse` (JSON-serialisable). A run of 10
     particles with the same components goes first, untimed, so that the wall time is the
-    run's own and not that of loading the compiled loops."""
+    run's own and not that of loading the compiled loops; it writes nothing where the run
+    writes."""
     parameters = dict(parameters)
     end_time = parameters.pop("end_time", 0.6)
-    try:
-        build(**{**parameters, "particles": 10}).run(end_time, progress=False)
-    except (SimulationUnstable, ValueError):
-        pass  # the warm-up's own fate (too few particles for the basis, say) says nothing about the run
+    # The warm-up's own fate (too few particles for the basis, say) says nothing about the
+    # run; a state it leaves when it fails goes to a scratch directory, not over the user's.
+    with tempfile.TemporaryDirectory() as scratch:
+        try:
+            build(**{**parameters, "particles": 10, "failure_directory": scratch}).run(end_time, progress=False)
+        except (SimulationUnstable, ValueError):
+            pass
     simulation = build(**parameters)
     start = clock.perf_counter()
     simulation.run(end_time, progress=False)
