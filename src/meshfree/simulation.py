@@ -12,6 +12,7 @@ See ``examples/gas/noh_cylindrical.py`` for a complete scene.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from pathlib import Path
@@ -446,15 +447,11 @@ class Simulation:
                 observer.restore_memory(entry["memory"])
 
 
-_CONTROLLER = []
-
-
+@functools.cache
 def _thread_pools() -> ThreadpoolController:
     """The process's native thread pools (BLAS, OpenMP), inspected once: numpy's BLAS is
     loaded with numpy, before any simulation runs."""
-    if not _CONTROLLER:
-        _CONTROLLER.append(ThreadpoolController())
-    return _CONTROLLER[0]
+    return ThreadpoolController()
 
 
 def _flat_views(state):

@@ -236,5 +236,5 @@ class CollocationWorkspace(Workspace):
         self.prepare(state)
         self._rates(state)
         self.on_axis[...] = memory["on_axis"]
-        self.divergence = np.array(memory["divergence"])
+        self.divergence[...] = memory["divergence"]  # in place: the kinematics hold this array
         self.removed_energy = {name: float(value) for name, value in memory["removed_energy"].items()}

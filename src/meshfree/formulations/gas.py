@@ -171,13 +171,6 @@ class GasWorkspace(CollocationWorkspace):
         _relax(state.velocity, self.smoothed, smoother.coefficient, smoother.conserve_energy, state.mass,
                state.specific_energy)
 
-    def restore_memory(self, state, memory) -> None:
-        super().restore_memory(state, memory)
-        # The base class replaces div U by a new array; the compiled loops write into the
-        # buffer that the kinematics hand on.
-        self.kinematics.divergence[...] = self.divergence
-        self.divergence = self.kinematics.divergence
-
     def problem(self, state):
         if self.folded_count:
             particle = int(np.flatnonzero(self.folded_flags)[0])
