@@ -3,9 +3,11 @@
 Reports the wall time and particle-steps per second; ``--parts`` adds where a step's time
 goes: a second run in which every compiled loop of the step is timed around its call
 (the timers cost about 1 us a call, which is counted in the Python glue), grouped by the
-part of the step it does.
+part of the step it does. ``--radial-particles`` refines or coarsens the rod; on a rod of
+3 radial particles (63 particles) a step costs what it costs whatever the particle count:
+the Python between the loops, numba's dispatch and the start of each parallel loop.
 
-    python benchmarks/taylor_speed.py [--end-time 100e-6] [--parts]
+    python benchmarks/taylor_speed.py [--end-time 100e-6] [--parts] [--radial-particles 20]
 """
 
 from __future__ import annotations
@@ -53,11 +55,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--end-time", type=float, default=100e-6)
     parser.add_argument("--parts", action="store_true", help="where a step's time goes")
+    parser.add_argument("--radial-particles", type=int, default=20,
+                        help="particles across the rod's radius (20: the paper's resolution)")
     arguments = parser.parse_args()
 
     from meshfree.problems import taylor
 
-    simulation = taylor.build()
+    simulation = taylor.build(radial_particles=arguments.radial_particles)
     simulation.run(0.1e-6, progress=False)  # compile outside the timing
     steps0 = simulation.state.step
     start = time.perf_counter()
@@ -65,12 +69,12 @@ def main() -> None:
     wall = time.perf_counter() - start
     steps = simulation.state.step - steps0
     n = simulation.state.particle_count
-    print(f"test 7, {n} particles, {steps} steps to {simulation.state.time * 1e6:.1f} us: {wall:.1f} s, "
+    print(f"test 7, {arguments.radial_particles} radial particles, {n} particles, {steps} steps to {simulation.state.time * 1e6:.1f} us: {wall:.1f} s, "
           f"{wall / steps * 1e3:.3f} ms/step, {n * steps / wall:.3e} particle-steps/s")
     if arguments.parts:
         totals = defaultdict(float)
         _timed_loops(totals)
-        profiled = taylor.build()
+        profiled = taylor.build(radial_particles=arguments.radial_particles)
         profiled.run(0.1e-6, progress=False)
         totals.clear()
         first = profiled.state.step

@@ -45,9 +45,11 @@ def test_scaling_fit_recovers_the_exponent_and_the_memory_per_particle():
 
 def test_the_parts_of_the_taylor_step_are_timed_around_the_loops_they_name(monkeypatch, capsys):
     """`taylor_speed.py --parts` wraps every loop it names (a renamed or removed loop fails
-    here) and every one of them runs in a step of test 7."""
+    here) and every one of them runs in a step of test 7, on the rod it is given."""
+    from meshfree.problems import taylor as scene
+
     speed = _module("taylor_speed")
-    monkeypatch.setattr("sys.argv", ["taylor_speed.py", "--end-time", "0.5e-6", "--parts"])
+    monkeypatch.setattr("sys.argv", ["taylor_speed.py", "--end-time", "0.5e-6", "--parts", "--radial-particles", "6"])
     import importlib
 
     originals = [(importlib.import_module(module), name, getattr(importlib.import_module(module), name))
@@ -57,8 +59,12 @@ def test_the_parts_of_the_taylor_step_are_timed_around_the_loops_they_name(monke
     finally:
         for module, name, function in originals:
             setattr(module, name, function)
+    output = capsys.readouterr().out
+    rod = scene.house_lewis(7)
+    particles = 6 * (round(rod.length / (0.5 * rod.diameter / 5)) + 1)
+    assert output.startswith(f"test 7, 6 radial particles, {particles} particles, ")
     rows = {line.split(" | ")[0].lstrip("| "): float(line.split(" | ")[1])
-            for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "---" not in line
+            for line in output.splitlines() if line.startswith("| ") and "---" not in line
             and not line.startswith("| part")}
     for _, _, part in speed.LOOPS:
         assert part in rows
