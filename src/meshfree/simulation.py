@@ -324,6 +324,7 @@ class Simulation:
             if not (isinstance(keep_checkpoints, int) and keep_checkpoints >= 1):
                 raise ValueError(f"keep_checkpoints must be a positive number, got {keep_checkpoints!r}")
             next_checkpoint = (math.floor(state.time / checkpoint_every) + 1) * checkpoint_every
+        workspace.begin_run(state)  # before the copies: it may change the state (positions moved by hand)
         bar = _progress_bar(progress, state.time, end_time, state.particle_count, state.step)
         finished = stopping = False
         # Two copies: each step is copied into the spare one while it is checked, and the two
@@ -388,6 +389,7 @@ class Simulation:
                     break
             finished = stopping or not state.time < end_time * (1.0 - 1e-12)
         finally:
+            workspace.end_run(state)
             blas.restore_original_limits()
             if bar is not None:
                 bar.close(finished)

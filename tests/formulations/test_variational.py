@@ -248,3 +248,32 @@ def test_a_boundary_that_moves_particles_makes_the_workspace_sum_over_the_positi
     state.position[:, 1] *= 1.01  # a move that no velocity made
     work.prepare(state, 1e-8)
     assert work.deformation_gradient[:, 1, 1] == pytest.approx(1.01, rel=1e-9)
+
+
+def test_positions_moved_by_hand_between_two_runs_enter_the_deformation_gradient():
+    """F is advanced by dt Fdot inside a run; a move made by hand between two runs made no
+    velocity, so the next run sums F over the moved positions before its first step."""
+    simulation = _scene("axisymmetric", seed=2, speed=50.0)
+    simulation.run(0.05e-6, progress=False)
+    state, work = simulation.state, simulation.workspace
+    before = work.deformation_gradient.copy()
+    work.begin_run(state)  # nothing moved: F is left as it was, to the bit
+    assert np.array_equal(work.deformation_gradient, before)
+    assert np.abs(before - np.eye(2)).max() > 1e-6  # the body has deformed
+    state.position[...] *= 1.001  # a uniform stretch by hand: F becomes 1.001 F
+    work.begin_run(state)
+    assert np.allclose(work.deformation_gradient, 1.001 * before, rtol=0.0, atol=1e-12)
+
+    # Simulation.run does it: one more step after the move is the step taken after summing F
+    # by hand (`prepare` with dt=None, the documented way).
+    reference = _scene("axisymmetric", seed=2, speed=50.0)
+    reference.run(0.05e-6, progress=False)
+    reference.state.position[...] *= 1.001
+    reference.workspace.prepare(reference.state)
+    moved = _scene("axisymmetric", seed=2, speed=50.0)
+    moved.run(0.05e-6, progress=False)
+    moved.state.position[...] *= 1.001
+    for run in (reference, moved):
+        run.run(1.0, progress=False, max_steps=1)
+    for name in ("position", "velocity", "deviatoric_stress", "density"):
+        assert np.array_equal(moved.state.arrays[name], reference.state.arrays[name]), name

@@ -18,6 +18,9 @@ The system interface, in the order the central-difference step calls it:
 4. ``update_material(state, dt)``: the constitutive update;
 5. ``acceleration(state, out)``: dU/dt at the end of the step, into ``out``;
 6. ``after_step(state)``: smoothing and the boundaries' end-of-step changes.
+
+`Simulation.run` calls ``begin_run(state)`` before its first step and ``end_run(state)``
+after its last, so that a workspace can take in what was changed by hand between two runs.
 """
 
 from __future__ import annotations
@@ -90,6 +93,12 @@ class Workspace(abc.ABC):
 
     @abc.abstractmethod
     def after_step(self, state) -> None: ...
+
+    def begin_run(self, state) -> None:
+        """Before the first step of a `Simulation.run` (default: nothing)."""
+
+    def end_run(self, state) -> None:
+        """After the last step of a `Simulation.run`, however it ended (default: nothing)."""
 
     def problem(self, state):
         """(particle, field, detail) of the first non-physical value that only this

@@ -186,6 +186,9 @@ class SolidWorkspace(Workspace):
     #: Whether a boundary writes positions: then F is summed over the positions every step
     #: instead of advanced by dt Fdot (`prepare`).
     positions_moved_by_boundaries: bool = False
+    #: The positions F was last made consistent with outside a run (at time 0, at the end of
+    #: a run, after a restore): `begin_run` sums F again where the positions differ.
+    position_between_runs: np.ndarray | None = None
     folded_count: int = 0
     kinematics: Kinematics | None = None
 
@@ -261,6 +264,7 @@ class SolidWorkspace(Workspace):
         for boundary in workspace.boundaries:
             boundary.initialise(state, on_axis)
         workspace.prepare(state)
+        workspace.position_between_runs = state.position.copy()
         deviation = np.abs(workspace.deformation_gradient - np.eye(dim)).max(axis=(1, 2))
         worst = int(np.argmax(deviation))
         if not deviation[worst] <= REFERENCE_TOLERANCE:
@@ -290,12 +294,23 @@ class SolidWorkspace(Workspace):
         as ``F + dt Fdot``, which is the sum over the new positions, ``sum_k x_ik (x) G_ik``
         with ``x_ik`` moved by ``dt v_ik``, to round-off (the sum is linear in the positions),
         and the pair loop reads the velocities alone. With ``dt=None`` (time 0, positions set
-        by hand), or where a boundary writes positions, F is summed over the positions."""
+        by hand), or where a boundary writes positions, F is summed over the positions.
+        Positions moved by hand between two runs are found by `begin_run`."""
         if dt is None or self.positions_moved_by_boundaries:
             _deformation_gradient(state.position, self.offsets, self.mirror_start, self.neighbour, self.pair_weights,
                                   self.deformation_gradient)
             dt = 0.0
         self._kinematics(state, float(dt))
+
+    def begin_run(self, state) -> None:
+        """Where the positions are not those of the end of the last run (or of time 0, or of
+        a restore), they were moved by hand, and no velocity made the move: F is summed over
+        them afresh (`prepare` with ``dt=None``)."""
+        if not np.array_equal(state.position, self.position_between_runs):
+            self.prepare(state)
+
+    def end_run(self, state) -> None:
+        self.position_between_runs[...] = state.position
 
     def _kinematics(self, state, dt) -> None:
         self.folded_count = _kinematics(
@@ -314,6 +329,7 @@ class SolidWorkspace(Workspace):
 
     def restore_memory(self, state, memory) -> None:
         self.deformation_gradient[...] = memory["deformation_gradient"]
+        self.position_between_runs[...] = state.position
         self._kinematics(state, 0.0)
         self.divergence[...] = memory["divergence"]
         self.on_axis[...] = memory["on_axis"]
