@@ -250,10 +250,11 @@ def test_a_boundary_that_moves_particles_makes_the_workspace_sum_over_the_positi
     assert work.deformation_gradient[:, 1, 1] == pytest.approx(1.01, rel=1e-9)
 
 
-def test_positions_moved_by_hand_between_two_runs_enter_the_deformation_gradient():
+@pytest.mark.parametrize("geometry", ["axisymmetric", "planar"])
+def test_positions_moved_by_hand_between_two_runs_enter_the_deformation_gradient(geometry):
     """F is advanced by dt Fdot inside a run; a move made by hand between two runs made no
     velocity, so the next run sums F over the moved positions before its first step."""
-    simulation = _scene("axisymmetric", seed=2, speed=50.0)
+    simulation = _scene(geometry, seed=2, speed=50.0)
     simulation.run(0.05e-6, progress=False)
     state, work = simulation.state, simulation.workspace
     before = work.deformation_gradient.copy()
@@ -266,11 +267,11 @@ def test_positions_moved_by_hand_between_two_runs_enter_the_deformation_gradient
 
     # Simulation.run does it: one more step after the move is the step taken after summing F
     # by hand (`prepare` with dt=None, the documented way).
-    reference = _scene("axisymmetric", seed=2, speed=50.0)
+    reference = _scene(geometry, seed=2, speed=50.0)
     reference.run(0.05e-6, progress=False)
     reference.state.position[...] *= 1.001
     reference.workspace.prepare(reference.state)
-    moved = _scene("axisymmetric", seed=2, speed=50.0)
+    moved = _scene(geometry, seed=2, speed=50.0)
     moved.run(0.05e-6, progress=False)
     moved.state.position[...] *= 1.001
     for run in (reference, moved):
