@@ -16,11 +16,14 @@ import argparse
 import time
 from collections import defaultdict
 
-#: The compiled loops of a step: (module, function, the part of the step it does).
+#: The compiled loops of a step: (module, function or Class.method, the part of the step it does).
 LOOPS = (
     ("meshfree.formulations.variational", "_kinematics", "kinematics: Fdot, F, L, rho, h, div U, hourglass sums"),
     ("meshfree.formulations.variational", "_gather_forces", "force gather over the transposed pairs"),
-    ("meshfree.materials", "_johnson_cook_update", "material: EOS, trial stress, flow stress, return, plastic work"),
+    # The material's loop is specialised per combination of components (meshfree.specialise),
+    # so the method that calls it is timed.
+    ("meshfree.materials", "J2Plasticity.update_strength",
+     "material: EOS, trial stress, flow stress, return, plastic work"),
     ("meshfree.simulation", "_copy_checking_finite", "health check while copying the state to the spare buffer"),
     ("meshfree.formulations.variational", "_weighted_stress", "weighted Piola stress per particle"),
     ("meshfree.formulations.variational", "_dissipation", "bulk and hourglass viscosity and their heat"),
@@ -47,8 +50,19 @@ def _timed_loops(totals):
         return call
 
     for module_name, name, part in LOOPS:
-        module = importlib.import_module(module_name)
-        setattr(module, name, timed(getattr(module, name), part))
+        owner, attribute = owner_of(module_name, name)
+        setattr(owner, attribute, timed(getattr(owner, attribute), part))
+
+
+def owner_of(module_name: str, name: str):
+    """(the module or class that holds ``name``, its last part)."""
+    import importlib
+
+    owner = importlib.import_module(module_name)
+    *path, attribute = name.split(".")
+    for part in path:
+        owner = getattr(owner, part)
+    return owner, attribute
 
 
 def main() -> None:

@@ -310,15 +310,27 @@ def test_compiled_flow_stresses_equal_the_formulas(strain, rate, temperature):
         assert out[0] == pytest.approx(float(material.flow_stress(*inputs)[0]), rel=1e-13)
 
 
+SINGLE_PASS_MATERIALS = {
+    "johnson_cook": mf.materials.JohnsonCook.low_strength_4340_steel(),
+    "johnson_cook_mie_gruneisen": mf.materials.JohnsonCook.low_strength_4340_steel(eos=mf.eos.MieGruneisen.steel_4340()),
+    "linear_hardening": mf.materials.VonMisesLinearHardening(
+        eos=mf.eos.LinearBulk(bulk_modulus=169.1e9, reference_density=7830.0), shear_modulus=82.9e9,
+        specific_heat=460.0, yield_stress=792e6, hardening_modulus=510e6),
+}
+
+
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 10_000), dt=st.floats(1e-10, 1e-7))
-def test_johnson_cook_single_pass_update_equals_the_general_one(seed, dt):
-    """`JohnsonCook.update` runs in one compiled pass (skipping the flow stress where the
-    trial stress is below its lower bound); it leaves every field as the general
-    `J2Plasticity.update` does, bit for bit, elastic and plastic particles, planar and not."""
+@given(seed=st.integers(0, 10_000), dt=st.floats(1e-10, 1e-7), name=st.sampled_from(sorted(SINGLE_PASS_MATERIALS)))
+def test_the_single_pass_update_equals_the_general_one(seed, dt, name):
+    """A material whose EOS and flow stress give kernels runs in one compiled pass
+    (`meshfree.specialise`; the flow stress skipped where the trial stress is below its
+    elastic floor); it leaves every field as the general path (`update_strength_general`:
+    numpy EOS, trial stress, flow stress and return one after another) does, bit for bit,
+    elastic and plastic particles, planar and not."""
     from meshfree.materials import J2Plasticity, Kinematics
 
-    steel = mf.materials.JohnsonCook.low_strength_4340_steel()
+    steel = SINGLE_PASS_MATERIALS[name]
+    assert mf.materials.compiled_loops(steel) is not None
     rng = np.random.default_rng(seed)
     n = 200
     gradient = rng.standard_normal((n, 3, 3)) * 10.0 ** rng.uniform(2, 6, (n, 1, 1))
@@ -339,7 +351,12 @@ def test_johnson_cook_single_pass_update_equals_the_general_one(seed, dt):
                             divergence=np.trace(gradient, axis1=1, axis2=2), on_axis=np.zeros(n, dtype=bool))
     before = states[1].plastic_strain.copy()
     steel.update(states[0], kinematics, dt)
-    J2Plasticity.update(steel, states[1], kinematics, dt)
+
+    class General(type(steel)):
+        update_strength = J2Plasticity.update_strength_general
+
+    general = General(**{attribute.name: getattr(steel, attribute.name) for attribute in steel.__attrs_attrs__})
+    general.update(states[1], kinematics, dt)
     yielded = states[1].plastic_strain > before
     assert yielded.any() and not yielded.all()  # both kinds of particle were tried
     np.testing.assert_array_equal(states[0].storage, states[1].storage)
@@ -382,3 +399,35 @@ def test_johnson_cook_flow_stress_equals_values_worked_out_by_hand(point, expect
     compiled = np.empty(1)
     steel.flow_stress_into(strain, rate, temperature, compiled)
     assert compiled[0] / 1e6 == pytest.approx(expected_mpa, rel=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(strain=st.floats(0.0, 3.0), rate=st.floats(0.0, 1e7), temperature=st.floats(100.0, 2000.0),
+       name=st.sampled_from(sorted(SINGLE_PASS_MATERIALS)))
+def test_the_elastic_floor_never_exceeds_the_flow_stress(strain, rate, temperature, name):
+    """The single pass skips the flow stress where the trial stress is below the floor; that
+    is right only if no state has a flow stress below it."""
+    material = SINGLE_PASS_MATERIALS[name]
+    parameters = material.flow_stress_parameters
+    floor = material.elastic_floor_kernel(temperature, parameters)
+    assert floor <= material.flow_stress_kernel(strain, rate, temperature, parameters)
+    assert material.flow_stress_kernel(strain, rate, temperature, parameters) == pytest.approx(
+        float(material.flow_stress(np.array([strain]), np.array([rate]), np.array([temperature]))[0]), rel=1e-13)
+
+
+def test_a_material_without_kernels_works_and_is_named_as_slow():
+    """A subclass that overrides the numpy flow stress below Johnson-Cook's kernel gets the
+    general path (its own law, not the kernel), and `slow_components` names it for the
+    summary's warning."""
+    from tests.broken_materials import broken
+
+    steel = mf.materials.JohnsonCook.low_strength_4340_steel()
+    high = broken("flow_stress", steel)
+    assert mf.materials.compiled_loops(high) is None
+    assert mf.materials.slow_components(high) == [
+        "FlowStressTenPercentHigh (material) has no flow_stress_kernel for its flow_stress"]
+    assert mf.materials.slow_components(steel) == []
+    out = np.empty(1)
+    high.flow_stress_into(np.array([0.1]), np.array([1.0]), np.array([293.0]), out)
+    assert out[0] == pytest.approx(1.1 * float(steel.flow_stress(np.array([0.1]), np.array([1.0]),
+                                                                   np.array([293.0]))[0]), rel=1e-14)

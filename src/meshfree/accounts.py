@@ -8,10 +8,14 @@ remove). In an energy-consistent scheme it is the time-integration error alone. 
 ``ENERGY_ERROR_LIMIT`` (1 %) in magnitude, an account is not closed: energy is made or lost by
 something no term names, and a result that depends on it is suspect. Mass is conserved
 exactly by every formulation (each particle keeps its mass), so any relative change beyond
-``MASS_ERROR_LIMIT`` (1e-12, round-off of the sum) is reported too.
+``MASS_ERROR_LIMIT`` (1e-12, round-off of the sum) is reported too. So is a component that
+runs on numpy because it gives no compiled kernel (`meshfree.materials.slow_components`): its
+results are right, its speed is not that of the built-in components.
 """
 
 from __future__ import annotations
+
+from .materials import slow_components
 
 __all__ = ["ENERGY_ERROR_LIMIT", "MASS_ERROR_LIMIT", "accounts", "warnings_of"]
 
@@ -28,7 +32,9 @@ def accounts(simulation) -> dict:
     mass_start, mass_end = simulation.initial_totals["mass"], simulation.totals()["mass"]
     result = {"energy": energy, "energy_error": energy["error"], "mass_start": mass_start, "mass_end": mass_end,
               "mass_error": mass_end / mass_start - 1.0}
-    result["warnings"] = warnings_of(result)
+    result["warnings"] = warnings_of(result) + [
+        f"{text}: it runs on numpy, slower than a compiled component (docs/add-a-material.md)"
+        for text in slow_components(simulation.material)]
     return result
 
 

@@ -35,7 +35,6 @@ from typing import ClassVar, Sequence
 
 import numba
 import numpy as np
-import scipy.sparse
 from attrs import field, frozen, validators
 
 from . import _basis_loops
@@ -182,7 +181,7 @@ class Operators:
             full[:, b, a] = out[:, k]
         return full[..., 0] if single else full
 
-    def matrix(self, derivative: str = "value", component: int = 0) -> scipy.sparse.csr_matrix:
+    def matrix(self, derivative: str = "value", component: int = 0) -> "scipy.sparse.csr_matrix":
         """One shape-function row set as an (n, n) sparse matrix, e.g. the x-derivative:
         ``ops.matrix("gradient", 0) @ f``."""
         rows = self._rows(derivative)
@@ -190,6 +189,8 @@ class Operators:
         if not 0 <= component < size:
             raise ValueError(f"{derivative} has components 0..{size - 1}, got {component!r}")
         n = self.particle_count
+        import scipy.sparse  # here: scipy is slow to import and only this export needs it
+
         return scipy.sparse.csr_matrix(
             (self.weights[rows.start + component], self.neighbors.indices, self.neighbors.offsets), shape=(n, n)
         )

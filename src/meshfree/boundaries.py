@@ -15,7 +15,7 @@ from attrs import field, frozen, validators
 
 from .components import Component, boolean
 
-__all__ = ["Boundary", "MirrorPlane", "SymmetryAxis", "TractionFree", "RigidAnvil", "PenaltyAnvil", "UniaxialStrain",
+__all__ = ["BOUNDARY_HOOKS", "Boundary", "MirrorPlane", "SymmetryAxis", "TractionFree", "RigidAnvil", "PenaltyAnvil", "UniaxialStrain",
            "surface_normals"]
 
 
@@ -32,6 +32,12 @@ class MirrorPlane:
     covered: np.ndarray | None = None
 
 
+#: The hooks through which a formulation applies a boundary (`Boundary`); each formulation
+#: declares those it calls (`meshfree.formulations.Formulation.calls_hooks`).
+BOUNDARY_HOOKS = ("initialise", "constrain_velocity", "adjust_stress", "add_acceleration", "after_step",
+                  "energy_terms", "mirror_plane", "apply_friction")
+
+
 @frozen(kw_only=True)
 class Boundary(Component):
     """1. ``reads``/``writes``: the fields used. 2. ``constrain_velocity(state, on_axis)``:
@@ -45,6 +51,14 @@ class Boundary(Component):
 
     #: Fields the boundary sets itself at time 0 (no initial value needed).
     provides: ClassVar[frozenset[str]] = frozenset()
+
+    @property
+    def needs_hooks(self) -> frozenset[str]:
+        """The hooks a formulation must call for this boundary's condition to hold (default:
+        those of `BOUNDARY_HOOKS` its class overrides). A formulation that does not call one
+        of them refuses the boundary (`meshfree.formulations.Formulation.hook_problems`)."""
+        return frozenset(name for name in BOUNDARY_HOOKS
+                         if getattr(type(self), name, None) is not getattr(Boundary, name, None))
 
     def initialise(self, state, on_axis) -> None:
         """Set the fields in ``provides`` at time 0 (default: none)."""
@@ -84,6 +98,13 @@ class SymmetryAxis(Boundary):
     """
 
     mirror: bool = field(default=False, validator=boolean)
+
+    @property
+    def needs_hooks(self):
+        """The mirror images across the axis are built by every formulation from ``mirror``
+        itself (the collocation formulations' mirrored cloud, the variational solid through
+        ``mirror_plane``), so only the velocity condition's hooks are needed."""
+        return frozenset({"constrain_velocity", "after_step"})
 
     @property
     def reads(self):
@@ -233,6 +254,20 @@ class RigidAnvil(Boundary):
         if self.friction > 0.0 and not self.mirror:
             raise ValueError(f"RigidAnvil(friction={self.friction:g}) needs mirror=True: friction acts on the "
                              f"reaction of a mirrored contact (the variational solid's anvil)")
+
+    @property
+    def needs_hooks(self):
+        """Without mirror images the face's shear stress is zeroed on the stress copy
+        (``adjust_stress``); with them the contact is held through the images and the reaction
+        (``mirror_plane``, ``add_acceleration``), and friction acts on that reaction."""
+        hooks = {"initialise", "constrain_velocity", "after_step"}
+        if self.mirror:
+            hooks |= {"mirror_plane", "add_acceleration"}
+        else:
+            hooks.add("adjust_stress")
+        if self.friction > 0.0:
+            hooks |= {"apply_friction", "energy_terms"}
+        return frozenset(hooks)
 
     @property
     def provides(self):

@@ -99,18 +99,24 @@ class PlasticWorkSettled:
 
 
 class KineticEnergyBelow:
-    """True once the kinetic energy is below ``fraction`` of the initial total energy."""
+    """True once the kinetic energy is below ``fraction`` of the initial total energy.
+    ``completed`` is how far the kinetic energy has come from its initial share to
+    ``fraction`` (0 to 1), for a progress bar."""
 
     def __init__(self, fraction: float = 0.02):
         if not 0.0 < fraction < 1.0:
             raise ValueError(f"fraction must be in (0, 1), got {fraction!r}")
         self.fraction = fraction
         self.reason = ""
+        self.completed = 0.0
 
     def __call__(self, simulation) -> bool:
         kinetic = simulation.totals()["kinetic_energy"]
         share = kinetic / simulation.initial_totals["energy"]
         self.reason = f"kinetic energy {100 * share:.3g} % of the initial energy"
+        initial = simulation.initial_totals.get("kinetic_energy", 0.0) / simulation.initial_totals["energy"]
+        if initial > self.fraction:
+            self.completed = min(max((initial - share) / (initial - self.fraction), 0.0), 1.0)
         return share < self.fraction
 
     def memory(self) -> dict:
@@ -131,6 +137,12 @@ class AllOf:
         results = [criterion(simulation) for criterion in self.criteria]  # each keeps its own memory
         self.reason = " and ".join(c.reason for c in self.criteria)
         return all(results)
+
+    @property
+    def completed(self) -> float | None:
+        """The least ``completed`` of the criteria that report one (None: none does)."""
+        values = [c.completed for c in self.criteria if getattr(c, "completed", None) is not None]
+        return min(values) if values else None
 
     def memory(self) -> dict:
         return {"reason": self.reason,

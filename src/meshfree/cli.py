@@ -26,6 +26,7 @@ import numpy as np
 
 from . import __version__, plugins
 from .basis import CSPM, MSPH, SPH
+from .compilation import CompilationMeter
 from .kernels import RevisedGaussian
 from .simulation import ConfigurationError
 from .verification import convergence_study, rod_lattice
@@ -42,6 +43,21 @@ def _info(arguments) -> int:
         path_width = max(map(len, paths.values()), default=0)
         for name in sorted(entries):
             print(f"  {name:<{name_width}}  {paths[name]:<{path_width}}  [{entries[name].distribution}]")
+    return 0
+
+
+def _compile(arguments) -> int:
+    """Fill numba's cache for the preset scenes: a few steps of each, so that the first real
+    run loads its loops instead of compiling them."""
+    from .problems import noh, taylor
+
+    start = time.perf_counter()
+    with CompilationMeter() as meter:
+        taylor.build(radial_particles=5).run(1e-6, progress=False)
+        taylor.build(radial_particles=5, formulation="updated").run(1e-7, progress=False)
+        noh.build(particles=50).run(0.01, progress=False)
+    print(f"meshfree compile: the Taylor (both formulations) and Noh presets ready in {time.perf_counter() - start:.1f} s; "
+          + (meter.report() or "everything was already cached"))
     return 0
 
 
@@ -654,6 +670,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     info = commands.add_parser("info", help="version and registered components")
     info.set_defaults(run=_info)
+    compile_ = commands.add_parser("compile", help="compile the preset scenes' loops into numba's cache ahead of a run")
+    compile_.set_defaults(run=_compile)
     demo = commands.add_parser("demo", help="convergence orders and cost of the basis functions")
     demo.add_argument("--dim", type=int, choices=(1, 2, 3), default=2)
     demo.add_argument("--resolutions", type=int, nargs="+", default=[10, 20, 40, 80], metavar="N")
@@ -789,14 +807,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _explicit_options(argv) -> set[str]:
+    """The destinations of the options typed on the command line (not left at a default)."""
+    parser = build_parser()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for command in action.choices.values():
+                for option in command._actions:
+                    option.default = argparse.SUPPRESS
+    return set(vars(parser.parse_args(argv)))
+
+
+def _take_recorded_options(arguments, argv) -> None:
+    """For ``--restart OUTPUT``: every scene option not typed again takes the value its newest
+    checkpoint records (the options typed must agree with it, as before)."""
+    from . import checkpoints
+
+    try:
+        recorded = checkpoints.latest(Path(arguments.restart) / "checkpoints").scene
+    except (checkpoints.CheckpointError, OSError):
+        return  # the run's own check names what is wrong with the directory
+    typed = _explicit_options(argv)
+    for key, value in recorded.items():
+        if key in vars(arguments) and key not in typed and key not in _NOT_SCENE:
+            setattr(arguments, key, value)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     arguments = parser.parse_args(argv)
+    if getattr(arguments, "restart", None) is not None:
+        _take_recorded_options(arguments, sys.argv[1:] if argv is None else argv)
 
+    quiet = getattr(arguments, "quiet", False) or arguments.command == "compile"  # it reports its own
+    announce = None if quiet else (f"meshfree {arguments.command}: compiling the loops this run needs (first run "
+                                   f"on this machine or after an update; cached afterwards) ...")
     try:
-        return arguments.run(arguments)
+        with CompilationMeter(announce=announce) as meter:
+            code = arguments.run(arguments)
     except ConfigurationError as error:
         parser.exit(2, f"meshfree {arguments.command}: {error}\n")
+    if meter.functions and not quiet:
+        print(f"meshfree {arguments.command}: {meter.report()}", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":

@@ -34,9 +34,20 @@ class ArtificialViscosity(abc.ABC):
     ``rates(state, derivatives, geometry, kinematics)`` gives ``(dU/dt, de/dt)`` at the real
     particles; ``pairwise`` says whether it sums over the current neighbour pairs (and so
     needs the neighbours in the current configuration).
+
+    A viscous pressure of the local compression rate s may also give it as a plain scalar
+    ``@staticmethod`` ``pressure_kernel(density, smoothing_length, sound_speed, compression,
+    parameters) -> q`` with ``kernel_parameters``, the floats it reads: the compiled gas step
+    (`meshfree.formulations.gas`) then runs it in its loops (`meshfree.specialise`).
     """
 
     pairwise: bool = field(default=False, init=False)
+    #: ``(density, smoothing_length, sound_speed, compression, parameters) -> q``, or None.
+    pressure_kernel = None
+
+    @property
+    def kernel_parameters(self) -> tuple[float, ...]:
+        return ()
 
     @property
     def name(self) -> str:
@@ -106,6 +117,16 @@ class CompressionViscosity(ArtificialViscosity):
 
     alpha: float = field(default=1.0, converter=float, validator=validators.ge(0.0))
     beta: float = field(default=2.0, converter=float, validator=validators.ge(0.0))
+
+    @staticmethod
+    def pressure_kernel(density, smoothing_length, sound_speed, compression, parameters):
+        """q = rho h s (alpha c + beta h s)."""
+        alpha, beta = parameters
+        return density * smoothing_length * compression * (alpha * sound_speed + beta * smoothing_length * compression)
+
+    @property
+    def kernel_parameters(self):
+        return (self.alpha, self.beta)
 
     def viscous_pressure(self, state, kinematics) -> np.ndarray:
         gradient = kinematics.velocity_gradient

@@ -1,9 +1,9 @@
 """Smoothing kernels W(r, h) = sigma_d / h**d * shape(r / h).
 
 A kernel is written once, as three plain scalar functions of ``q = r / h``: ``shape``,
-``shape_dq`` and ``shape_dq2``. They are compiled with numba into ufuncs the first time a
-kernel of that class is used, so a kernel written by a user or a plugin runs through the same
-compiled path as a built-in one. The normalisation ``sigma_d`` belongs to the dimension in
+``shape_dq`` and ``shape_dq2``. They are compiled with numba into one loop the first time a
+kernel of that class is used (`meshfree.specialise`, cached on disk), so a kernel written by
+a user or a plugin runs through the same compiled path as a built-in one. The normalisation ``sigma_d`` belongs to the dimension in
 which the kernel is used, not to the kernel object: ``normalisation(dim)`` gives it, from a
 closed form where the class states one and from quadrature otherwise.
 
@@ -22,10 +22,8 @@ import functools
 import math
 from typing import ClassVar
 
-import numba
 import numpy as np
 from attrs import frozen
-from scipy import integrate
 
 __all__ = [
     "Kernel",
@@ -131,23 +129,14 @@ def _positive(value, name: str) -> np.ndarray:
     return array
 
 
-@functools.cache
 def _compiled_profiles(kernel_class: type[Kernel]):
-    """Compile the three scalar hooks of a kernel class into one parallel loop, once per
-    process. The loop closes over the class's own functions, so numba cannot cache it on
-    disk; compiling it takes a fraction of a second (see benchmarks/compile_time.py)."""
-    shape = numba.njit(kernel_class.shape)
-    shape_dq = numba.njit(kernel_class.shape_dq)
-    shape_dq2 = numba.njit(kernel_class.shape_dq2)
+    """The three scalar hooks of a kernel class compiled into one parallel loop
+    (`meshfree.specialise`: once per class, cached on disk where the class can be imported
+    again)."""
+    from .specialise import specialised
 
-    @numba.njit(parallel=True)
-    def profiles(q, w, dw, d2w):
-        for p in numba.prange(q.size):
-            w[p] = shape(q[p])
-            dw[p] = shape_dq(q[p])
-            d2w[p] = shape_dq2(q[p])
-
-    return profiles
+    hooks = (("shape", kernel_class.shape), ("shape_dq", kernel_class.shape_dq), ("shape_dq2", kernel_class.shape_dq2))
+    return specialised("meshfree._kernel_loops", hooks).profiles
 
 
 @functools.cache
@@ -156,6 +145,8 @@ def _normalisation(kernel_class: type[Kernel], dim: int) -> float:
     if closed is not None:
         return float(closed)
     # 1 / (|S^{d-1}| * integral_0^support w(q) q^(d-1) dq)
+    from scipy import integrate  # here: scipy is slow to import and only this quadrature needs it
+
     moment, _ = integrate.quad(
         lambda q: kernel_class.shape(q) * q ** (dim - 1),
         0.0,

@@ -25,9 +25,55 @@ from attrs import field, frozen, validators
 from .eos import EOS, IdealGasEOS, LinearBulk
 from .failure import FAILED, Failure, fail
 from .particles import ParticleState
+from .specialise import defined_by, kernel_of, specialised
 
 __all__ = ["Material", "Kinematics", "IdealGas", "J2Plasticity", "JohnsonCook", "VonMisesLinearHardening",
-           "flow_stress_johnson_cook", "scratch_array"]
+           "flow_stress_johnson_cook", "scratch_array", "compiled_loops", "slow_components"]
+
+_STRENGTH_TEMPLATE = "meshfree._strength_loops"
+
+
+def compiled_loops(material) -> object | None:
+    """The module of compiled loops specialised for ``material``'s kernels
+    (`meshfree.specialise`; cached), or None where a component has no kernel."""
+    eos_kernel = kernel_of(type(material.eos), "state_kernel", "pressure")
+    if eos_kernel is None:
+        return None
+    kernels = [("eos_state", eos_kernel)]
+    if isinstance(material, J2Plasticity):
+        flow = kernel_of(type(material), "flow_stress_kernel", "flow_stress")
+        if flow is None or defined_by(type(material), "return_map") is not J2Plasticity:
+            return None
+        floor = getattr(type(material), "elastic_floor_kernel", None) or _no_elastic_floor
+        kernels += [("flow_stress", flow), ("elastic_floor", floor)]
+    else:
+        kernels += [("flow_stress", _no_flow_stress), ("elastic_floor", _no_elastic_floor)]
+    return specialised(_STRENGTH_TEMPLATE, tuple(kernels))
+
+
+def slow_components(material) -> list[str]:
+    """The components of ``material`` that run on numpy methods instead of compiled kernels,
+    each with what it lacks (for the warning of a run's summary)."""
+    slow = []
+    if kernel_of(type(material.eos), "state_kernel", "pressure") is None:
+        slow.append(f"{type(material.eos).__name__} (EOS) has no state_kernel")
+    if isinstance(material, J2Plasticity):
+        if kernel_of(type(material), "flow_stress_kernel", "flow_stress") is None:
+            slow.append(f"{material.name} (material) has no flow_stress_kernel for its flow_stress")
+        elif defined_by(type(material), "return_map") is not J2Plasticity:
+            slow.append(f"{material.name} (material) overrides return_map")
+    return slow
+
+
+def _no_elastic_floor(temperature, parameters):
+    """The elastic floor of a flow stress that gives none: 0 (every trial stress is
+    evaluated)."""
+    return 0.0
+
+
+def _no_flow_stress(plastic_strain, strain_rate, temperature, parameters):
+    """The flow stress of a material without strength (never called)."""
+    return 0.0
 
 
 @frozen(kw_only=True)
@@ -130,12 +176,27 @@ class IdealGas(Material):
     eos: EOS = field(factory=lambda: IdealGasEOS(gamma=5.0 / 3.0), validator=validators.instance_of(EOS))
 
     def update(self, state, kinematics, dt):
-        if type(self.eos) is IdealGasEOS:  # compiled, with the same operations
-            self.eos.state_into(state.density, state.specific_energy, state.pressure, state.sound_speed)
+        loops = compiled_loops(self)
+        if loops is not None and "specific_energy" in state:
+            loops.gas_state_loop(state.density, state.specific_energy, self.eos.kernel_parameters, state.pressure,
+                                 state.sound_speed)
             return
         energy = _energy(state, self.eos)
         state.pressure[...] = self.eos.pressure(state.density, energy)
         state.sound_speed[...] = self.eos.sound_speed(state.density, energy)
+
+
+#: The specific energy a solid does not carry (`eos_state_loop` gives its kernel 0).
+_NO_ENERGY = np.empty(0)
+
+
+def _solid_eos(instance, attribute, value):
+    if value.reads != frozenset({"density"}):
+        raise ValueError(f"a J2Plasticity solid carries no internal energy, so its EOS must read density alone; "
+                         f"{type(value).__name__} reads {sorted(value.reads)}")
+    if type(value).energy_potential is EOS.energy_potential:
+        raise ValueError(f"{type(value).__name__} gives no energy_potential(density): a solid's energy account "
+                         f"needs the energy its EOS stores")
 
 
 def _above_room_temperature(instance, attribute, value):
@@ -148,8 +209,17 @@ def _above_room_temperature(instance, attribute, value):
 @frozen(kw_only=True)
 class J2Plasticity(Material):
     """An elastic-plastic solid with a von Mises yield surface and isotropic hardening,
-    adiabatic heating and a linear bulk EOS (Batra & Zhang 2008, eqs. 3.5-3.21). Subclasses
-    give the flow stress ``flow_stress(plastic_strain, strain_rate, temperature)``.
+    adiabatic heating and any EOS of the density alone (Batra & Zhang 2008, eqs. 3.5-3.21,
+    whose EOS is `LinearBulk`). Subclasses give the flow stress twice:
+
+    - ``flow_stress(plastic_strain, strain_rate, temperature)`` on arrays (numpy);
+    - ``flow_stress_kernel(plastic_strain, strain_rate, temperature, parameters)``, the same
+      law as a plain scalar ``@staticmethod`` that meshfree compiles into its return map
+      (`meshfree.specialise`), with ``flow_stress_parameters``, the floats it reads, and
+      optionally ``elastic_floor_kernel(temperature, parameters)``, a value the flow stress
+      is never below at that temperature (a trial stress under it is elastic, and the law is
+      not evaluated). A material without the kernel still works, on numpy, more slowly, and
+      the summary of a run names it (`slow_components`).
 
     Each step, with D and W the symmetric and skew parts of the physical velocity gradient:
 
@@ -168,7 +238,9 @@ class J2Plasticity(Material):
        central-difference integrator makes the internal forces do (their stress is the
        average of the step's two ends). Adiabatic heating (eqs. 3.5-3.6): a fraction beta
        (Taylor-Quinney, 1 in the paper) of it raises ``T`` by ``w / C``.
-    5. Pressure from the EOS (eq. 3.17, `LinearBulk`), sound speed sqrt((K + 4 mu / 3) / rho).
+    5. Pressure from the EOS (eq. 3.17 for `LinearBulk`), sound speed sqrt((K + 4 mu / 3) / rho)
+       with K the EOS's tangent bulk modulus; the stored elastic energy is ``S:S / (4 mu)``
+       per unit volume and the EOS's `EOS.energy_potential` per unit mass.
 
     Beside it, ``flow_work`` accumulates the plastic work of eq. 3.5 from what the material
     reports: ``sqrt(3/2 S:S) d eps_p / rho`` per unit mass, with the stress and the plastic
@@ -183,13 +255,28 @@ class J2Plasticity(Material):
     sigma_Y. sigma_Y is evaluated at the start of the step (explicit return).
     """
 
-    eos: LinearBulk = field(validator=validators.instance_of(LinearBulk))
+    eos: EOS = field(validator=[validators.instance_of(EOS), _solid_eos])
     shear_modulus: float = field(converter=float, validator=validators.gt(0.0))  # mu [Pa]
     specific_heat: float = field(converter=float, validator=validators.gt(0.0))  # C [J/(kg K)]
     room_temperature: float = field(default=293.0, converter=float, validator=validators.gt(0.0))  # T_room [K]
     taylor_quinney: float = field(default=1.0, converter=float, validator=[validators.ge(0.0), validators.le(1.0)])
     #: When a particle fails (`meshfree.failure`); None: never (no damage field).
     failure: Failure | None = field(default=None, validator=validators.optional(validators.instance_of(Failure)))
+
+    #: ``(plastic_strain, strain_rate, temperature, parameters) -> sigma_Y``; None: numpy only.
+    flow_stress_kernel = None
+    #: ``(temperature, parameters) ->`` a lower bound of sigma_Y; None: 0.
+    elastic_floor_kernel = None
+
+    def __attrs_post_init__(self):
+        if self.failure is not None and not isinstance(self.eos, LinearBulk):
+            raise ValueError(f"failure={type(self.failure).__name__} releases the stored energy of a LinearBulk EOS; "
+                             f"{type(self.eos).__name__} is not one")
+
+    @property
+    def flow_stress_parameters(self) -> tuple[float, ...]:
+        """The floats `flow_stress_kernel` reads, in its order."""
+        return ()
 
     @property
     def reads(self):
@@ -213,12 +300,16 @@ class J2Plasticity(Material):
         """sigma_Y [Pa]."""
 
     def flow_stress_into(self, plastic_strain, strain_rate, temperature, out) -> None:
-        """sigma_Y into ``out``; subclasses with a compiled flow stress override this (the
-        default evaluates `flow_stress`)."""
-        out[...] = self.flow_stress(plastic_strain, strain_rate, temperature)
+        """sigma_Y into ``out``: the compiled kernel where the material has one, else
+        `flow_stress`."""
+        loops = compiled_loops(self)
+        if loops is None:
+            out[...] = self.flow_stress(plastic_strain, strain_rate, temperature)
+            return
+        loops.flow_stress_loop(plastic_strain, strain_rate, temperature, self.flow_stress_parameters, out)
 
     def wave_speed(self, density) -> np.ndarray:
-        return np.sqrt((self.eos.bulk_modulus + 4.0 / 3.0 * self.shear_modulus) / density)
+        return np.sqrt((self.eos.tangent_bulk_modulus(density) + 4.0 / 3.0 * self.shear_modulus) / density)
 
     def update(self, state, kinematics, dt):
         """`update_strength`, then the failure pass where the material has a `failure`
@@ -259,12 +350,36 @@ class J2Plasticity(Material):
         return {"remainder": remainder, "flow_stress": flow, "gap": remainder - flow}
 
     def update_strength(self, state, kinematics, dt):
-        """Pressure, wave speed and the return map of the class docstring."""
-        self.eos.pressure_into(state.density, None, state.pressure)
-        _wave_speed(state.density, self.eos.bulk_modulus + 4.0 / 3.0 * self.shear_modulus, state.sound_speed)
-        if kinematics is None or dt == 0.0:
+        """Pressure, wave speed and the return map of the class docstring: one compiled pass
+        per particle where the EOS and the flow stress give kernels (`compiled_loops`), numpy
+        and the general loops otherwise."""
+        loops = compiled_loops(self)
+        moving = kinematics is not None and dt != 0.0
+        if loops is not None and moving:
+            gradient = np.ascontiguousarray(kinematics.full_velocity_gradient, dtype=np.float64)
+            n = gradient.shape[0]
+            loops.strength_update(
+                gradient, state.density, self.eos.kernel_parameters, self.shear_modulus, float(dt),
+                self.flow_stress_parameters, self.taylor_quinney / self.specific_heat,
+                scratch_array(kinematics, "trial_stress", (n, 3, 3)),
+                scratch_array(kinematics, "trial_equivalent_stress", (n,)),
+                scratch_array(kinematics, "effective_strain_rate", (n,)), state.pressure, state.sound_speed,
+                state.deviatoric_stress, state.plastic_strain, state.plastic_work, state.temperature)
             return
-        self.return_map(state, kinematics.full_velocity_gradient, dt, kinematics)
+        if loops is not None:
+            loops.eos_state_loop(state.density, _NO_ENERGY, self.eos.kernel_parameters, self.shear_modulus,
+                                 state.pressure, state.sound_speed)
+            return
+        self.update_strength_general(state, kinematics, dt)
+
+    def update_strength_general(self, state, kinematics, dt):
+        """`update_strength` on the EOS's numpy methods and the general loops, with
+        `flow_stress_into` (the path of a material without kernels; the compiled pass gives
+        the same result to the bit for the built-in laws, `tests/test_materials.py`)."""
+        state.pressure[...] = self.eos.pressure(state.density, None)
+        state.sound_speed[...] = self.wave_speed(state.density)
+        if kinematics is not None and dt != 0.0:
+            self.return_map(state, kinematics.full_velocity_gradient, dt, kinematics)
 
     def return_map(self, state, full_velocity_gradient, dt, kinematics=None) -> None:
         """Steps 1-4 of the class docstring on the state's tensors, in place (compiled loops;
@@ -283,13 +398,13 @@ class J2Plasticity(Material):
 
     def elastic_energy(self, state) -> np.ndarray:
         """Stored elastic energy per particle [J]: ``S:S / (4 mu)`` per unit current volume,
-        and ``K (J - 1 - ln J) / rho_0`` per unit mass for the linear bulk law, its exact
-        potential (``J = rho_0 / rho``)."""
+        and the EOS's `EOS.energy_potential` per unit mass (``K (J - 1 - ln J) / rho_0`` for the
+        linear bulk law, ``J = rho_0 / rho``)."""
         volume = state.mass / state.density
         deviatoric = np.einsum("nij,nij->n", state.deviatoric_stress, state.deviatoric_stress) / (4.0 * self.shear_modulus)
-        ratio = self.eos.reference_density / state.density
-        volumetric = self.eos.bulk_modulus * (ratio - 1.0 - np.log(ratio)) / self.eos.reference_density
+        volumetric = self.eos.energy_potential(state.density)
         if self.failure is not None:  # a failed particle takes no tension: no energy stored in it
+            ratio = self.eos.reference_density / state.density
             volumetric = np.where((state.damage >= FAILED) & (ratio > 1.0), 0.0, volumetric)
         return deviatoric * volume + volumetric * state.mass
 
@@ -339,35 +454,34 @@ class JohnsonCook(J2Plasticity):
         """sigma_Y (eq. 3.7), with the clamps of the class docstring."""
         return flow_stress_johnson_cook(self, plastic_strain, strain_rate, temperature)
 
-    def update_strength(self, state, kinematics, dt):
-        """`J2Plasticity.update_strength` in one compiled pass where nothing of it is
-        overridden (a subclass with its own flow stress or EOS takes the general path)."""
-        fused = (kinematics is not None and dt != 0.0 and type(self.eos) is LinearBulk
-                 and type(self).flow_stress is JohnsonCook.flow_stress
-                 and type(self).flow_stress_into is JohnsonCook.flow_stress_into
-                 and type(self).return_map is J2Plasticity.return_map)
-        if not fused:
-            super().update_strength(state, kinematics, dt)
-            return
-        gradient = np.ascontiguousarray(kinematics.full_velocity_gradient, dtype=np.float64)
-        n = gradient.shape[0]
-        _johnson_cook_update(
-            gradient, state.density, self.eos.bulk_modulus, self.eos.reference_density,
-            self.eos.bulk_modulus + 4.0 / 3.0 * self.shear_modulus, self.shear_modulus, float(dt),
-            self.yield_stress, self.hardening_modulus, self.hardening_exponent, self.strain_rate_coefficient,
-            self.reference_strain_rate, self.thermal_exponent, self.room_temperature, self.melt_temperature,
-            self.taylor_quinney / self.specific_heat, scratch_array(kinematics, "trial_stress", (n, 3, 3)),
-            scratch_array(kinematics, "trial_equivalent_stress", (n,)), scratch_array(kinematics, "effective_strain_rate", (n,)),
-            state.pressure, state.sound_speed, state.deviatoric_stress, state.plastic_strain, state.plastic_work,
-            state.temperature,
-        )
+    @staticmethod
+    def flow_stress_kernel(plastic_strain, strain_rate, temperature, parameters):
+        """sigma_Y of one particle (eq. 3.7 with its clamps). The powers and the logarithm are
+        taken only where they differ from their value at the clamps (most particles of a run
+        are elastic, slow or cold)."""
+        A, B, n_exponent, C, reference_rate, m, room_temperature, melt_temperature = parameters
+        hardening = A + B * plastic_strain**n_exponent if plastic_strain > 0.0 else A
+        ratio = strain_rate / reference_rate
+        rate_factor = 1.0 + C * np.log(ratio) if ratio > 1.0 else 1.0
+        homologous = (temperature - room_temperature) / (melt_temperature - room_temperature)
+        homologous = min(max(homologous, 0.0), 1.0)
+        softening = 1.0 - homologous**m if homologous > 0.0 else 1.0
+        return hardening * rate_factor * softening
 
-    def flow_stress_into(self, plastic_strain, strain_rate, temperature, out) -> None:
-        _johnson_cook_flow_stress(
-            plastic_strain, strain_rate, temperature, self.yield_stress, self.hardening_modulus,
-            self.hardening_exponent, self.strain_rate_coefficient, self.reference_strain_rate,
-            self.thermal_exponent, self.room_temperature, self.melt_temperature, out,
-        )
+    @staticmethod
+    def elastic_floor_kernel(temperature, parameters):
+        """A (1 - T*) where m >= 1 (each factor of eq. 3.7 is at least its clamp and
+        T*^m <= T*), else 0."""
+        A, B, n_exponent, C, reference_rate, m, room_temperature, melt_temperature = parameters
+        if m < 1.0:
+            return 0.0
+        homologous = min(max((temperature - room_temperature) / (melt_temperature - room_temperature), 0.0), 1.0)
+        return A * (1.0 - homologous)
+
+    @property
+    def flow_stress_parameters(self):
+        return (self.yield_stress, self.hardening_modulus, self.hardening_exponent, self.strain_rate_coefficient,
+                self.reference_strain_rate, self.thermal_exponent, self.room_temperature, self.melt_temperature)
 
 
 @frozen(kw_only=True)
@@ -383,8 +497,19 @@ class VonMisesLinearHardening(J2Plasticity):
     def flow_stress(self, plastic_strain, strain_rate, temperature) -> np.ndarray:
         return self.yield_stress + self.hardening_modulus * plastic_strain
 
-    def flow_stress_into(self, plastic_strain, strain_rate, temperature, out) -> None:
-        _linear_flow_stress(plastic_strain, self.yield_stress, self.hardening_modulus, out)
+    @staticmethod
+    def flow_stress_kernel(plastic_strain, strain_rate, temperature, parameters):
+        yield_stress, hardening_modulus = parameters
+        return yield_stress + hardening_modulus * plastic_strain
+
+    @staticmethod
+    def elastic_floor_kernel(temperature, parameters):
+        """sigma_Y0 (H >= 0 and eps_p >= 0)."""
+        return parameters[0]
+
+    @property
+    def flow_stress_parameters(self):
+        return (self.yield_stress, self.hardening_modulus)
 
 
 def flow_stress_johnson_cook(material, plastic_strain, strain_rate, temperature):
@@ -523,41 +648,6 @@ def _in_plane_power_and_energy(s00, s01, s10, s11, s22, L00, L01, L10, L11, L22)
     return power, energy
 
 
-@numba.njit(cache=True, inline="always")
-def _in_plane_johnson_cook(p, gradient, density, shear_modulus, dt, A, B, n_exponent, C, reference_rate, m,
-                           room_temperature, melt_temperature, heating, stress, plastic_strain, plastic_work,
-                           temperature):
-    """`_in_plane_trial_stress`, the flow stress and `_return_of` of one in-plane particle of a
-    `JohnsonCook` solid, on its five non-zero components held in registers. Every operation
-    is that of the general path, in the same order (the terms it leaves out are exact zeros),
-    so the result is the same to the bit."""
-    L00, L01, L10, L11, L22 = gradient[p, 0, 0], gradient[p, 0, 1], gradient[p, 1, 0], gradient[p, 1, 1], gradient[p, 2, 2]
-    s00, s01, s10, s11, s22 = stress[p, 0, 0], stress[p, 0, 1], stress[p, 1, 0], stress[p, 1, 1], stress[p, 2, 2]
-    t00, t01, t10, t11, t22, equivalent, rate = _in_plane_trial(L00, L01, L10, L11, L22, s00, s01, s10, s11, s22,
-                                                                shear_modulus, dt)
-    homologous = min(max((temperature[p] - room_temperature) / (melt_temperature - room_temperature), 0.0), 1.0)
-    if m >= 1.0 and equivalent <= A * (1.0 - homologous):  # see `_johnson_cook_update`
-        yield_stress = A * (1.0 - homologous)
-    else:
-        yield_stress = _johnson_cook_of(plastic_strain[p], rate, temperature[p], A, B, n_exponent, C, reference_rate,
-                                        m, room_temperature, melt_temperature)
-    plastic = equivalent > yield_stress
-    ratio = yield_stress / equivalent if plastic else 1.0
-    v00, v01, v10, v11, v22 = ratio * t00, ratio * t01, ratio * t10, ratio * t11, ratio * t22
-    for i in range(3):
-        for j in range(3):
-            stress[p, i, j] = 0.0
-    stress[p, 0, 0], stress[p, 0, 1], stress[p, 1, 0], stress[p, 1, 1], stress[p, 2, 2] = v00, v01, v10, v11, v22
-    if plastic:  # the stress powers are needed for the plastic work only
-        power_before, energy_before = _in_plane_power_and_energy(s00, s01, s10, s11, s22, L00, L01, L10, L11, L22)
-        power_after, energy_after = _in_plane_power_and_energy(v00, v01, v10, v11, v22, L00, L01, L10, L11, L22)
-        plastic_strain[p] += (equivalent - yield_stress) / (3.0 * shear_modulus)
-        work = (0.5 * (power_before + power_after) * dt
-                - (energy_after - energy_before) / (4.0 * shear_modulus)) / density[p]
-        plastic_work[p] += work
-        temperature[p] += heating * work
-
-
 @numba.njit(cache=True)
 def _trial_stress_of(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate):
     if _in_plane(p, gradient, stress):
@@ -613,73 +703,6 @@ def _radial_return(gradient, trial, equivalent, yield_stress, density, shear_mod
     for p in numba.prange(gradient.shape[0]):
         _return_of(p, gradient, trial, equivalent, yield_stress[p], density, shear_modulus, dt, heating, stress,
                    plastic_strain, plastic_work, temperature)
-
-
-@numba.njit(cache=True)
-def _johnson_cook_of(plastic_strain, strain_rate, temperature, A, B, n_exponent, C, reference_rate, m,
-                     room_temperature, melt_temperature):
-    """`flow_stress_johnson_cook` of one particle (eq. 3.7 with its clamps). The powers and
-    the logarithm are taken only where they differ from their value at the clamps (most
-    particles of a run are elastic, slow or cold)."""
-    hardening = A + B * plastic_strain**n_exponent if plastic_strain > 0.0 else A
-    ratio = strain_rate / reference_rate
-    rate_factor = 1.0 + C * np.log(ratio) if ratio > 1.0 else 1.0
-    homologous = (temperature - room_temperature) / (melt_temperature - room_temperature)
-    homologous = min(max(homologous, 0.0), 1.0)
-    softening = 1.0 - homologous**m if homologous > 0.0 else 1.0
-    return hardening * rate_factor * softening
-
-
-@numba.njit(cache=True, parallel=True)
-def _johnson_cook_flow_stress(plastic_strain, strain_rate, temperature, A, B, n_exponent, C, reference_rate, m,
-                              room_temperature, melt_temperature, out):
-    """`flow_stress_johnson_cook` per particle."""
-    for p in numba.prange(out.size):
-        out[p] = _johnson_cook_of(plastic_strain[p], strain_rate[p], temperature[p], A, B, n_exponent, C,
-                                  reference_rate, m, room_temperature, melt_temperature)
-
-
-@numba.njit(cache=True, parallel=True)
-def _johnson_cook_update(gradient, density, bulk_modulus, reference_density, longitudinal_modulus, shear_modulus, dt,
-                         A, B, n_exponent, C, reference_rate, m, room_temperature, melt_temperature, heating,
-                         trial, equivalent, rate, pressure, sound_speed, stress, plastic_strain, plastic_work,
-                         temperature):
-    """The whole `J2Plasticity.update` of a `JohnsonCook` solid on a `LinearBulk` EOS, one
-    pass per particle: P (eq. 3.17), the wave speed, the trial stress, sigma_Y at the start of
-    the step (eq. 3.7) and the radial return with its plastic work and heating."""
-    for p in numba.prange(density.size):
-        pressure[p] = bulk_modulus * (density[p] / reference_density - 1.0)
-        sound_speed[p] = np.sqrt(longitudinal_modulus / density[p])
-        if _in_plane(p, gradient, stress):
-            _in_plane_johnson_cook(p, gradient, density, shear_modulus, dt, A, B, n_exponent, C, reference_rate, m,
-                                   room_temperature, melt_temperature, heating, stress, plastic_strain, plastic_work,
-                                   temperature)
-            continue
-        _trial_stress_of(p, gradient, stress, shear_modulus, dt, trial, equivalent, rate)
-        # sigma_Y >= A (1 - T*) when m >= 1 (each factor of eq. 3.7 is at least its clamp and
-        # T*^m <= T*): a trial stress below that is elastic whatever sigma_Y is, and the
-        # powers and the logarithm are skipped (the return does not use sigma_Y then).
-        homologous = min(max((temperature[p] - room_temperature) / (melt_temperature - room_temperature), 0.0), 1.0)
-        if m >= 1.0 and equivalent[p] <= A * (1.0 - homologous):
-            yield_stress = A * (1.0 - homologous)
-        else:
-            yield_stress = _johnson_cook_of(plastic_strain[p], rate[p], temperature[p], A, B, n_exponent, C,
-                                            reference_rate, m, room_temperature, melt_temperature)
-        _return_of(p, gradient, trial, equivalent, yield_stress, density, shear_modulus, dt, heating, stress,
-                   plastic_strain, plastic_work, temperature)
-
-
-@numba.njit(cache=True, parallel=True)
-def _linear_flow_stress(plastic_strain, yield_stress, hardening_modulus, out):
-    for p in numba.prange(out.size):
-        out[p] = yield_stress + hardening_modulus * plastic_strain[p]
-
-
-@numba.njit(cache=True, parallel=True)
-def _wave_speed(density, modulus, out):
-    """sqrt(M / rho), M = K + 4 mu / 3 the longitudinal modulus."""
-    for p in numba.prange(out.size):
-        out[p] = np.sqrt(modulus / density[p])
 
 
 @numba.njit(cache=True, parallel=True)

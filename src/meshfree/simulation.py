@@ -161,6 +161,7 @@ class Simulation:
                 f"{' and '.join(readers[name])} read(s) {name!r}, which no component computes "
                 f"and the initial state does not set"
             )
+        problems += self.formulation.hook_problems(self.boundaries)
         problems += self.formulation.check(material=self.material, boundaries=self.boundaries,
                                            smoother=self.smoother, geometry=self.geometry)
         unused = given - set(readers) - computed
@@ -325,7 +326,7 @@ class Simulation:
                 raise ValueError(f"keep_checkpoints must be a positive number, got {keep_checkpoints!r}")
             next_checkpoint = (math.floor(state.time / checkpoint_every) + 1) * checkpoint_every
         workspace.begin_run(state)  # before the copies: it may change the state (positions moved by hand)
-        bar = _progress_bar(progress, state.time, end_time, state.particle_count, state.step)
+        bar = _progress_bar(progress, state.time, end_time, state.particle_count, state.step, stop_when)
         finished = stopping = False
         # Two copies: each step is copied into the spare one while it is checked, and the two
         # change roles when the step is good; the last good state is never overwritten.
@@ -502,42 +503,60 @@ TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 
 
 class _ProgressBar:
-    """Simulated time in a chosen unit, the step and the particle-step rate; it ends at
-    100 % when a stop criterion ends the run before its end time. The bar is refreshed once
-    a second and its text updated every 64 steps, so it costs the step nothing measurable."""
+    """Simulated time in a chosen unit, the step and the particle-step rate. Where the stop
+    criterion reports how far it has come (``completed``, 0 to 1, e.g.
+    `meshfree.callbacks.KineticEnergyBelow`), the bar counts to the criterion's end, not to the
+    end time it may never reach; it ends at 100 % when a stop criterion ends the run. The bar
+    is refreshed once a second and its text updated every 64 steps, so it costs the step
+    nothing measurable."""
 
-    def __init__(self, unit, start, end, particles, first_step):
+    def __init__(self, unit, start, end, particles, first_step, criterion=None):
         from tqdm import tqdm
 
         self.scale, self.unit = 1.0 / TIME_UNITS[unit], unit
         self.particles, self.first_step, self.pending, self.steps = particles, first_step, 0.0, 0
-        self.bar = tqdm(
-            total=(end - start) * self.scale, initial=0.0, file=sys.stderr, desc="meshfree", mininterval=1.0,
-            leave=True, bar_format="{l_bar}{bar}| {n:.4g} of {total:.4g} " + unit + " simulated, {postfix} "
-                                   "[{elapsed}<{remaining}]",
-        )
+        self.time = start * self.scale
+        self.criterion = criterion if getattr(criterion, "completed", None) is not None else None
+        if self.criterion is not None:
+            total, bar_format = 100.0, "{l_bar}{bar}| to the stop criterion{postfix} [{elapsed}<{remaining}]"
+        else:
+            total = (end - start) * self.scale
+            bar_format = "{l_bar}{bar}| {n:.4g} of {total:.4g} " + unit + " simulated{postfix} [{elapsed}<{remaining}]"
+        self.bar = tqdm(total=total, initial=0.0, file=sys.stderr, desc="meshfree", mininterval=1.0, leave=True,
+                        bar_format=bar_format)
 
     def update(self, dt, step):
         self.pending += dt * self.scale
+        self.time += dt * self.scale
         self.steps += 1
         if self.steps % 64 == 0:
             elapsed = self.bar.format_dict["elapsed"]
             rate = self.particles * (step - self.first_step) / elapsed if elapsed > 0 else 0.0
-            self.bar.set_postfix_str(f"step {step}, {rate:.3g} particle-steps/s", refresh=False)
-            self.bar.update(self.pending)
+            if self.criterion is not None:
+                self.bar.set_postfix_str(f"{self.time:.4g} {self.unit} simulated, step {step}, "
+                                         f"{rate:.3g} particle-steps/s", refresh=False)
+                self._advance(100.0 * self.criterion.completed)
+            else:
+                self.bar.set_postfix_str(f"step {step}, {rate:.3g} particle-steps/s", refresh=False)
+                self._advance(self.bar.n + self.pending)
             self.pending = 0.0
 
+    def _advance(self, to):
+        if to > self.bar.n:
+            self.bar.update(to - self.bar.n)
+
     def close(self, finished):
-        self.bar.update(self.pending)
+        if self.criterion is None:
+            self._advance(self.bar.n + self.pending)
         if finished:  # the end time or the stop criterion: the run is complete
-            self.bar.update(self.bar.total - self.bar.n)
+            self._advance(self.bar.total)
         self.bar.close()
 
 
-def _progress_bar(progress, start, end, particles, first_step):
+def _progress_bar(progress, start, end, particles, first_step, criterion=None):
     if not progress:
         return None
     unit = "s" if progress is True else progress
     if unit not in TIME_UNITS:
         raise ValueError(f"progress shows simulated time in one of {sorted(TIME_UNITS)}, got {progress!r}")
-    return _ProgressBar(unit, start, end, particles, first_step)
+    return _ProgressBar(unit, start, end, particles, first_step, criterion)

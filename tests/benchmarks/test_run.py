@@ -50,15 +50,14 @@ def test_the_parts_of_the_taylor_step_are_timed_around_the_loops_they_name(monke
 
     speed = _module("taylor_speed")
     monkeypatch.setattr("sys.argv", ["taylor_speed.py", "--end-time", "0.5e-6", "--parts", "--radial-particles", "6"])
-    import importlib
-
-    originals = [(importlib.import_module(module), name, getattr(importlib.import_module(module), name))
-                 for module, name, _ in speed.LOOPS]
+    owners = [speed.owner_of(module, name) for module, name, _ in speed.LOOPS]
+    originals = [(owner, attribute, vars(owner)[attribute] if isinstance(owner, type) else getattr(owner, attribute))
+                 for owner, attribute in owners]
     try:
         speed.main()
     finally:
-        for module, name, function in originals:
-            setattr(module, name, function)
+        for owner, attribute, function in originals:
+            setattr(owner, attribute, function)
     output = capsys.readouterr().out
     rod = scene.house_lewis(7)
     particles = 6 * (round(rod.length / (0.5 * rod.diameter / 5)) + 1)

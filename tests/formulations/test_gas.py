@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from attrs import frozen
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -44,6 +45,40 @@ def _scene(geometry="cylindrical", *, compiled=True, viscosity=True, smoothing="
         boundaries=[mf.boundaries.SymmetryAxis(mirror=geometry != "planar")], smoother=smoother,
         failure_directory=failure_directory,
     )
+
+
+@frozen(kw_only=True)
+class NumpyCompressionViscosity(mf.dissipation.CompressionViscosity):
+    """Its own numpy ``viscous_pressure`` below the kernel's class: the kernel is not its law."""
+
+    def viscous_pressure(self, state, kinematics):
+        return super().viscous_pressure(state, kinematics)
+
+
+@frozen(kw_only=True)
+class StiffenedGasEOS(mf.eos.EOS):
+    """A user's EOS with a kernel: P = (gamma - 1) rho e - gamma p_inf (Harlow & Amsden 1971)."""
+
+    gamma: float = 1.4
+    stiffness: float = 1e-4  # p_inf
+    reads = frozenset({"density", "specific_energy"})
+
+    @staticmethod
+    def state_kernel(density, specific_energy, parameters):
+        gamma, stiffness = parameters
+        pressure = (gamma - 1.0) * density * specific_energy - gamma * stiffness
+        modulus = gamma * (pressure + stiffness)
+        return pressure, modulus, np.sqrt(max(modulus / density, 0.0))
+
+    @property
+    def kernel_parameters(self):
+        return (self.gamma, self.stiffness)
+
+    def pressure(self, density, specific_energy):
+        return (self.gamma - 1.0) * density * specific_energy - self.gamma * self.stiffness
+
+    def sound_speed(self, density, specific_energy):
+        return np.sqrt(np.maximum(self.gamma * (self.pressure(density, specific_energy) + self.stiffness) / density, 0.0))
 
 
 def _run(simulation, steps):
@@ -96,22 +131,30 @@ def test_noh_runs_the_compiled_step_and_keeps_the_energy_of_the_generic_one():
 @pytest.mark.parametrize("change, reason", [
     (dict(balance=mf.balance.BalanceLaws(heat_conduction=mf.dissipation.ArtificialHeatConduction())), "heat conduction"),
     (dict(balance=mf.balance.BalanceLaws(energy=False)), "energy balance is off"),
-    (dict(material=mf.materials.IdealGas(eos=mf.eos.LinearBulk(bulk_modulus=1.0, reference_density=1.0))),
-     "is not IdealGas on IdealGasEOS"),
+    (dict(balance=mf.balance.BalanceLaws(artificial_viscosity=NumpyCompressionViscosity())),
+     "NumpyCompressionViscosity gives no pressure_kernel"),
 ])
 def test_scenes_the_compiled_step_does_not_cover_take_the_generic_path(change, reason):
     simulation = _scene(**change)
     assert type(simulation.workspace).__name__ == "CollocationWorkspace"
     refusal = compiled_gas_step_refusal(simulation.formulation, simulation.state, simulation.geometry,
-                                        simulation.material, simulation.smoother)
+                                        simulation.material, simulation.smoother, simulation.boundaries)
     assert reason in refusal
 
 
-def test_a_subclassed_gas_takes_the_generic_path():
-    class StiffenedGas(mf.materials.IdealGas):
-        pass
-
-    assert type(_scene(material=StiffenedGas()).workspace).__name__ == "CollocationWorkspace"
+def test_a_gas_on_a_users_eos_runs_the_compiled_step_as_the_generic_one():
+    """The compiled step takes any material without strength; a user's EOS with a kernel runs
+    in it (compiled, `meshfree.specialise`) and agrees with the generic path on its numpy
+    methods."""
+    material = mf.materials.IdealGas(eos=StiffenedGasEOS())
+    compiled, generic = _scene(material=material), _scene(material=material, compiled=False)
+    assert isinstance(compiled.workspace, GasWorkspace)
+    assert mf.materials.slow_components(material) == []
+    for simulation in (compiled, generic):
+        simulation.run(1.0, max_steps=30, progress=False)
+    for name, values in generic.state.arrays.items():
+        scale = max(float(np.abs(values).max()), 1e-300)
+        assert np.abs(compiled.state.arrays[name] - values).max() <= 1e-11 * scale, name
 
 
 def test_a_folded_neighbourhood_is_reported_by_the_compiled_step():

@@ -473,10 +473,49 @@ def test_the_solid_refuses_a_rigid_anvil_without_mirror_images():
     """RigidAnvil's shear-free condition is a stress adjustment that the variational solid
     never calls; without mirror images it would be dropped in silence."""
     simulation = _rod()
-    with pytest.raises(mf.ConfigurationError, match=r"use RigidAnvil\(mirror=True\)"):
+    with pytest.raises(mf.ConfigurationError, match=r"boundary 1 \(RigidAnvil\) needs adjust_stress, which "
+                                                   r"VariationalSolid does not call.*give it mirror=True"):
         mf.Simulation(initial=dict(simulation.initial), geometry=simulation.geometry, basis=simulation.basis,
                       material=simulation.material, formulation=simulation.formulation,
                       boundaries=[mf.boundaries.SymmetryAxis(mirror=True), mf.boundaries.RigidAnvil()])
+
+
+def test_the_solid_refuses_a_traction_free_boundary_it_would_not_apply():
+    """TractionFree acts through adjust_stress alone, which the variational solid does not
+    call (its surfaces are traction free by construction): the scene is refused, naming it."""
+    simulation = _rod()
+    with pytest.raises(mf.ConfigurationError, match=r"boundary 2 \(TractionFree\) needs adjust_stress.*remove it"):
+        mf.Simulation(initial=dict(simulation.initial), geometry=simulation.geometry, basis=simulation.basis,
+                      material=simulation.material, formulation=simulation.formulation,
+                      boundaries=[*simulation.boundaries, mf.boundaries.TractionFree()])
+
+
+@frozen(kw_only=True)
+class _ZeroStressBoundary(mf.boundaries.Boundary):
+    """A user's boundary with a hook of its own class: what it overrides is what it needs."""
+
+    reads = writes = frozenset()
+
+    def adjust_stress(self, state, stress, derivatives, on_axis):
+        stress[...] = 0.0
+
+
+def test_every_formulation_declares_the_hooks_it_calls_and_refuses_the_others():
+    """The refusal follows the declaration: a boundary needing only hooks a formulation calls
+    passes, one needing a hook it does not call is named with that hook."""
+    from meshfree.boundaries import BOUNDARY_HOOKS
+
+    solid, collocation = VariationalSolid(), mf.formulations.UpdatedLagrangian()
+    for formulation in (solid, collocation):
+        assert formulation.calls_hooks <= set(BOUNDARY_HOOKS)
+    user = _ZeroStressBoundary()
+    assert user.needs_hooks == {"adjust_stress"}
+    assert collocation.hook_problems([user]) == []
+    (problem,) = solid.hook_problems([user])
+    assert "boundary 0 (_ZeroStressBoundary) needs adjust_stress" in problem
+    mirrored = mf.boundaries.RigidAnvil(mirror=True, friction=0.3)
+    assert solid.hook_problems([mirrored]) == []
+    assert "mirror_plane" in collocation.hook_problems([mirrored])[0]
 
 
 @pytest.mark.parametrize("value", [0.0, 1.0, 1.5, -0.2, "often"])

@@ -49,3 +49,33 @@ def test_the_material_file_names_it_and_a_short_taylor_impact_runs():
     assert summary["max_effective_plastic_strain"] > 0.1  # the face has yielded
     assert summary["final_length_mm"] < 25.4
     assert summary["warnings"] == []  # its energy account closes
+
+
+def test_the_plugin_runs_compiled_from_its_kernel_as_the_general_path_does():
+    """meshfree compiles the plugin's scalar flow stress into its single pass; a short rod
+    gives, bit for bit, what the general path (numpy EOS, separate loops) gives, and no
+    component is reported slow."""
+    from attrs import frozen
+
+    from meshfree.materials import J2Plasticity, compiled_loops, slow_components
+
+    @frozen(kw_only=True)
+    class General(ZerilliArmstrongFCC):
+        update_strength = J2Plasticity.update_strength_general
+
+    copper = ZerilliArmstrongFCC.ofhc_copper()
+    assert compiled_loops(copper) is not None and slow_components(copper) == []
+    general = General(**{attribute.name: getattr(copper, attribute.name) for attribute in copper.__attrs_attrs__})
+    rod = taylor.Rod(diameter=7.62e-3, length=25.4e-3, speed=190.0, temperature=295.0)
+    states = [taylor.build(rod=rod, material=material, radial_particles=5).run(5e-6, progress=False)
+              for material in (copper, general)]
+    assert states[0].plastic_strain.max() > 0.05
+    np.testing.assert_array_equal(states[0].storage, states[1].storage)
+
+
+@pytest.mark.parametrize("strain, rate, temperature", [(0.0, 0.0, 295.0), (0.5, 1e5, 300.0), (2.0, 1e7, 1300.0)])
+def test_the_elastic_floor_is_below_the_flow_stress(strain, rate, temperature):
+    copper = ZerilliArmstrongFCC.ofhc_copper()
+    parameters = copper.flow_stress_parameters
+    assert copper.elastic_floor_kernel(temperature, parameters) <= copper.flow_stress_kernel(
+        strain, rate, temperature, parameters)

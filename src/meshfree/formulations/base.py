@@ -27,6 +27,7 @@ after its last, so that a workspace can take in what was changed by hand between
 from __future__ import annotations
 
 import abc
+from typing import ClassVar
 
 import numpy as np
 from attrs import frozen
@@ -41,10 +42,29 @@ class Formulation(abc.ABC):
     `Workspace`."""
 
     provides = frozenset()
+    #: The boundary hooks (`meshfree.boundaries.BOUNDARY_HOOKS`) this formulation's workspace
+    #: calls; a boundary that needs another is refused by `hook_problems`.
+    calls_hooks: ClassVar[frozenset[str]] = frozenset()
 
     @property
     def name(self) -> str:
         return type(self).__name__
+
+    def hook_problems(self, boundaries) -> list[str]:
+        """One sentence per boundary that needs a hook this formulation does not call, naming
+        the boundary and the hooks (`Simulation` refuses the scene before its first step)."""
+        problems = []
+        for index, boundary in enumerate(boundaries):
+            missing = sorted(set(boundary.needs_hooks) - set(self.calls_hooks))
+            if missing:
+                problems.append(f"boundary {index} ({type(boundary).__name__}) needs {', '.join(missing)}, which "
+                                f"{self.name} does not call: its condition would not be applied"
+                                + self.hook_hint(boundary))
+        return problems
+
+    def hook_hint(self, boundary) -> str:
+        """What to use instead of a refused ``boundary`` (default: nothing)."""
+        return ""
 
     @property
     @abc.abstractmethod

@@ -31,6 +31,11 @@ __all__ = ["UpdatedLagrangian", "TotalLagrangian", "CollocationWorkspace"]
 
 @frozen(kw_only=True)
 class _Collocation(Formulation):
+    #: `CollocationWorkspace` calls these (the mirrored cloud across the symmetry axis is
+    #: built from the axis boundary's ``mirror`` flag, not from ``mirror_plane``).
+    calls_hooks = frozenset({"initialise", "constrain_velocity", "adjust_stress", "add_acceleration", "after_step",
+                             "energy_terms"})
+
     balance: BalanceLaws = field(factory=BalanceLaws, validator=validators.instance_of(BalanceLaws))
     #: Relative skin of the reused neighbour lists (0 rebuilds them every step).
     neighbor_skin: float = field(default=0.1, converter=float, validator=validators.ge(0.0))
@@ -55,7 +60,7 @@ class _Collocation(Formulation):
     def workspace(self, state, *, geometry, basis, material, boundaries, smoother):
         from .gas import GasWorkspace, compiled_gas_step_refusal
 
-        if self.compiled and compiled_gas_step_refusal(self, state, geometry, material, smoother) is None:
+        if self.compiled and compiled_gas_step_refusal(self, state, geometry, material, smoother, boundaries) is None:
             return GasWorkspace(self, state, geometry, basis, material, boundaries, smoother)
         return CollocationWorkspace(self, state, geometry, basis, material, boundaries, smoother)
 

@@ -3,19 +3,21 @@
 `TotalLagrangian` evaluates the balance laws (`meshfree.balance`) through the generic
 components: `MappedDerivatives`, the geometry's curvature terms, the artificial viscosity
 and the smoother, each a handful of numpy operations per step. For a gas in one coordinate
-(`Planar(1)`, `CylindricalRadial`, `SphericalRadial`) with an `IdealGasEOS`, the
-`CompressionViscosity` (or none), and velocity-only `ConservativeSmoothing` (or none),
-`GasWorkspace` runs the same step in compiled loops over the reference pairs, on buffers
-allocated once:
+(`Planar(1)`, `CylindricalRadial`, `SphericalRadial`) of any material without strength, with
+an artificial viscosity that gives a ``pressure_kernel`` (`CompressionViscosity`; or none),
+velocity-only `ConservativeSmoothing` (or none) and boundaries that need no
+``adjust_stress``, `GasWorkspace` runs the same step in compiled loops over the reference
+pairs, on buffers allocated once:
 
 1. ``_gas_kinematics``: F = dx/dX from the reference gradient weights (mirror images at
    -R), det F and F^-1, J with the hoop stretch R / R0 (dR/dR0 on the axis), rho_0 / J,
    ``h_0 abs(det F)``, the velocity gradient grad_X U F^-1, div U with its curvature terms and the
    (n, 3, 3) physical velocity gradient (`meshfree.balance`, `meshfree.geometry`);
-2. ``_compression_pressure``: the viscous pressure q (`CompressionViscosity`);
+2. ``compression_pressure`` (`meshfree.formulations._gas_loops`, specialised for the
+   viscosity's kernel): the viscous pressure q (`CompressionViscosity`);
    ``_gas_rates``: its acceleration -grad q / rho and heating -q div U / rho, and
    de/dt = -P div U / rho + heating (eq. 4.3);
-3. the material's update (`IdealGas`, compiled);
+3. the material's update (`IdealGas`: compiled from its EOS's kernel);
 4. ``_gas_acceleration``: dU/dt = -grad P / rho + the viscous acceleration (eq. 4.2);
 5. ``_shepard_average`` and ``_relax``: conservative smoothing of the velocity (eq. 3.23),
    with the kinetic energy it removes deposited as heat where the smoother asks for it.
@@ -32,19 +34,30 @@ import numba
 import numpy as np
 
 from ..derivatives import MappedDerivatives
-from ..dissipation import CompressionViscosity
 from ..geometry import Planar, _Radial
-from ..materials import IdealGas, Kinematics
+from ..materials import Kinematics
+from ..specialise import kernel_of, specialised
 from ..smoothers import ConservativeSmoothing
 from .collocation import CollocationWorkspace
 
 __all__ = ["GasWorkspace", "compiled_gas_step_refusal"]
 
 
-def compiled_gas_step_refusal(formulation, state, geometry, material, smoother) -> str | None:
-    """Why the compiled gas step cannot run this scene (None: it can)."""
-    from ..eos import IdealGasEOS
+def _viscosity_kernel(viscosity):
+    """The viscosity's pressure kernel where it stands for its own ``viscous_pressure`` (a
+    subclass that overrides the numpy method below the kernel's class has none)."""
+    return kernel_of(type(viscosity), "pressure_kernel", "viscous_pressure")
 
+
+def viscous_pressure_loops(viscosity):
+    """The compiled loops of ``viscosity``'s pressure kernel (`meshfree.specialise`)."""
+    return specialised("meshfree.formulations._gas_loops", (("viscous_pressure", _viscosity_kernel(viscosity)),))
+
+
+def compiled_gas_step_refusal(formulation, state, geometry, material, smoother, boundaries=()) -> str | None:
+    """Why the compiled gas step cannot run this scene (None: it can). The material is any
+    without strength: the step calls its ``update`` (compiled where its EOS gives a kernel,
+    `meshfree.materials.compiled_loops`)."""
     balance = formulation.balance
     if not formulation.total:
         return "the basis is rebuilt every step (updated Lagrangian)"
@@ -52,13 +65,14 @@ def compiled_gas_step_refusal(formulation, state, geometry, material, smoother) 
         return "the material carries a deviatoric stress"
     if not (isinstance(geometry, _Radial) or (type(geometry) is Planar and geometry.dim == 1)):
         return f"{geometry.name} is not one-dimensional"
-    if type(material) is not IdealGas or type(material.eos) is not IdealGasEOS:
-        return f"{material.name} is not IdealGas on IdealGasEOS"
     if not balance.energy or balance.heat_conduction is not None:
         return "the energy balance is off or carries heat conduction"
     viscosity = balance.artificial_viscosity
-    if viscosity is not None and type(viscosity) is not CompressionViscosity:
-        return f"{viscosity.name} is not CompressionViscosity"
+    if viscosity is not None and (viscosity.pairwise or _viscosity_kernel(viscosity) is None):
+        return f"{viscosity.name} gives no pressure_kernel of the local compression (or sums over pairs)"
+    for index, boundary in enumerate(boundaries):
+        if "adjust_stress" in boundary.needs_hooks:
+            return f"boundary {index} ({type(boundary).__name__}) needs adjust_stress, which the compiled step does not call"
     if smoother is not None and (type(smoother) is not ConservativeSmoothing or smoother.fields != ("velocity",)):
         return f"{type(smoother).__name__} is not ConservativeSmoothing of the velocity alone"
     return None
@@ -143,9 +157,9 @@ class GasWorkspace(CollocationWorkspace):
 
     def _rates(self, state) -> None:
         viscosity = self.balance.artificial_viscosity
-        viscous = viscosity is not None and _compression_pressure(
-            state.density, state.smoothing_length, state.sound_speed, self.velocity_gradient, viscosity.alpha,
-            viscosity.beta, self.viscous_pressure)
+        viscous = viscosity is not None and viscous_pressure_loops(viscosity).compression_pressure(
+            state.density, state.smoothing_length, state.sound_speed, self.velocity_gradient,
+            viscosity.kernel_parameters, self.viscous_pressure)
         pairs = self._pairs
         _gas_rates(state.density, state.pressure, self.viscous_pressure, viscous, self.divergence,
                    self.inverse_deformation, pairs["offsets"], pairs["source"], pairs["gradient"],
@@ -230,21 +244,6 @@ def _gas_kinematics(position, velocity, reference_position, on_axis, offsets, so
             if curved == 2:
                 full[i, 1, 1] = hoop
     return count
-
-
-@numba.njit(cache=True, parallel=True)
-def _compression_pressure(density, smoothing_length, sound_speed, velocity_gradient, alpha, beta, q):
-    """q = rho h s (alpha c + beta h s), s = max(-dU/dX F^-1, 0) (`CompressionViscosity`);
-    returns whether any q is non-zero."""
-    nonzero = 0
-    for i in numba.prange(density.size):
-        L = velocity_gradient[i, 0, 0]
-        compression = max(-(0.5 * (L + L)), 0.0)
-        h = smoothing_length[i]
-        q[i] = density[i] * h * compression * (alpha * sound_speed[i] + beta * h * compression)
-        if q[i] != 0.0:
-            nonzero += 1
-    return nonzero > 0
 
 
 @numba.njit(cache=True, parallel=True)

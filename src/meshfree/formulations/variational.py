@@ -165,6 +165,18 @@ class VariationalSolid(Formulation):
 
     #: Fields this formulation sets itself at time 0 (no initial value needed).
     provides = frozenset({"hourglass_heat", "viscous_heat"})
+    #: `SolidWorkspace` calls these; not ``adjust_stress``: the force is the transpose of the
+    #: stress power, whose surfaces are traction free with no condition (module docstring).
+    calls_hooks = frozenset({"initialise", "constrain_velocity", "add_acceleration", "after_step", "energy_terms",
+                             "mirror_plane", "apply_friction"})
+
+    def hook_hint(self, boundary):
+        if "adjust_stress" in boundary.needs_hooks and not boundary.needs_hooks - {"adjust_stress"}:
+            return (f"; {self.name}'s free surfaces are traction free without a boundary (the force is the "
+                    f"transpose of the stress power): remove it")
+        if "adjust_stress" in boundary.needs_hooks:
+            return "; give it mirror=True (the contact held by mirror images) where it offers that"
+        return ""
 
     def check(self, *, material, boundaries, smoother, geometry):
         problems = []
@@ -177,10 +189,6 @@ class VariationalSolid(Formulation):
             problems.append(f"{self.name} is written for 2-D planar and axisymmetric geometry, not "
                             f"{geometry.name} in {geometry.dim}-D")
         anvils = [boundary for boundary in boundaries if isinstance(boundary, RigidAnvil)]
-        for boundary in anvils:
-            if not boundary.mirror:
-                problems.append(f"{boundary!r}: {self.name} holds a rigid anvil's face free of shear by mirror images; "
-                                f"use RigidAnvil(mirror=True) (or PenaltyAnvil)")
         if len(anvils) > 1:
             problems.append(f"{self.name} takes one mirrored anvil, got {len(anvils)}")
         for boundary in anvils:

@@ -11,13 +11,13 @@ rates in 1/s (rate_0 = 1/s). The rate ratio is clamped at 1 from below, as the J
 rate term of meshfree is, so that a particle at rest keeps the quasi-static flow stress.
 
 The material is a `meshfree.materials.J2Plasticity`: the trial stress, the radial return,
-the plastic work and the heating are meshfree's; only the flow stress is this plugin's, with
-a compiled loop for `flow_stress_into`.
+the plastic work and the heating are meshfree's; only the flow stress is this plugin's, given
+as a plain scalar function (`flow_stress_kernel`) that meshfree compiles into its return map,
+so the plugin runs at the speed of a built-in material.
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from attrs import field, frozen, validators
 from meshfree.materials import J2Plasticity
@@ -59,15 +59,20 @@ class ZerilliArmstrongFCC(J2Plasticity):
         exponent = -self.thermal_softening * temperature + self.rate_sensitivity * temperature * np.log(ratio)
         return self.athermal_stress + self.hardening_modulus * np.sqrt(np.maximum(plastic_strain, 0.0)) * np.exp(exponent)
 
-    def flow_stress_into(self, plastic_strain, strain_rate, temperature, out) -> None:
-        _flow_stress(plastic_strain, strain_rate, temperature, self.athermal_stress, self.hardening_modulus,
-                     self.thermal_softening, self.rate_sensitivity, self.reference_strain_rate, out)
+    @staticmethod
+    def flow_stress_kernel(plastic_strain, strain_rate, temperature, parameters):
+        """`flow_stress` of one particle."""
+        c0, c2, c3, c4, reference_rate = parameters
+        ratio = max(strain_rate / reference_rate, 1.0)
+        exponent = -c3 * temperature + c4 * temperature * np.log(ratio)
+        return c0 + c2 * np.sqrt(max(plastic_strain, 0.0)) * np.exp(exponent)
 
+    @staticmethod
+    def elastic_floor_kernel(temperature, parameters):
+        """C0: the thermal term is never negative."""
+        return parameters[0]
 
-@numba.njit(cache=True, parallel=True)
-def _flow_stress(plastic_strain, strain_rate, temperature, c0, c2, c3, c4, reference_rate, out):
-    """`ZerilliArmstrongFCC.flow_stress` per particle."""
-    for p in numba.prange(out.size):
-        ratio = max(strain_rate[p] / reference_rate, 1.0)
-        exponent = -c3 * temperature[p] + c4 * temperature[p] * np.log(ratio)
-        out[p] = c0 + c2 * np.sqrt(max(plastic_strain[p], 0.0)) * np.exp(exponent)
+    @property
+    def flow_stress_parameters(self):
+        return (self.athermal_stress, self.hardening_modulus, self.thermal_softening, self.rate_sensitivity,
+                self.reference_strain_rate)
