@@ -11,6 +11,7 @@ import meshio
 import numpy as np
 import pytest
 
+import meshfree as mf
 from meshfree.cli import main
 from meshfree.problems import noh, taylor
 from meshfree.scenes import SceneError, load_scene
@@ -156,3 +157,61 @@ def test_the_kernel_of_a_scene_can_be_chosen_by_name_on_the_command_line(tmp_pat
     assert load_scene(SCENES / "noh.toml", kernel="wendland_c6").simulation.basis.kernel.name == "WendlandC6"
     recorded = json.loads((tmp_path / "summary.json").read_text())
     assert recorded["status"] == "finished"
+
+
+def test_dotted_overrides_change_a_copy_and_name_a_bad_path():
+    from meshfree.scenes import apply_overrides, parse_override
+
+    document = {"formulation": {"kind": "variational_solid", "hourglass": {"coefficient": 0.1}},
+                "boundaries": [{"kind": "symmetry_axis"}, {"kind": "rigid_anvil", "friction": 0.3}]}
+    changed = apply_overrides(document, {"formulation.hourglass.coefficient": 0.2, "boundaries.1.friction": 0.0,
+                                         "formulation.reference_update": None, "time_step.number": 0.1})
+    assert changed["formulation"]["hourglass"] == {"coefficient": 0.2}
+    assert changed["boundaries"][1]["friction"] == 0.0 and changed["time_step"] == {"number": 0.1}
+    assert document["boundaries"][1]["friction"] == 0.3  # the original is untouched
+    with pytest.raises(SceneError, match=r"'boundaries.2' must index one of the 2 tables"):
+        apply_overrides(document, {"boundaries.2.friction": 0.0})
+    with pytest.raises(SceneError, match=r"'formulation.kind' is a value, not a table"):
+        apply_overrides(document, {"formulation.kind.x": 1})
+    assert parse_override("boundaries.1.friction=0") == ("boundaries.1.friction", 0)
+    assert parse_override("basis.kind=cspm") == ("basis.kind", "cspm")
+    assert parse_override("body.velocity=[0.0, -200.0]") == ("body.velocity", [0.0, -200.0])
+    with pytest.raises(SceneError, match="expected KEY=VALUE"):
+        parse_override("friction")
+
+
+@pytest.mark.parametrize("preset, scene", [(taylor.build, lambda: taylor.preset_scene("variational")),
+                                           (noh.build, noh.preset_scene)])
+def test_the_presets_are_scene_files_built_by_the_scene_builder(preset, scene):
+    """`taylor.build` and `noh.build` read their shipped scene and build it with
+    `build_scene`, the code of `meshfree run`: the components are those the file names, and a
+    change of the shipped scene is a change of the preset."""
+    from meshfree.scenes import build_scene
+
+    document = scene()
+    if "material" not in document["body"]:
+        document["body"].update(material=mf.materials.JohnsonCook.low_strength_4340_steel(),
+                                upper=[taylor.house_lewis(7).radius, taylor.house_lewis(7).length], particles=20,
+                                velocity=[0.0, -taylor.house_lewis(7).speed])
+    built, preset_built = build_scene(document).simulation, preset()
+    for role in ("geometry", "basis", "material", "formulation", "boundaries", "smoother", "time_step"):
+        assert getattr(built, role) == getattr(preset_built, role), role
+    np.testing.assert_array_equal(built.state.position, preset_built.state.position)
+
+
+def test_the_noh_preset_gas_is_five_thirds():
+    assert noh.preset_scene()["body"]["material"]["eos"]["gamma"] == noh.GAMMA
+
+
+def test_a_scene_sweep_runs_each_override(tmp_path):
+    """A sweep is a scene plus dotted overrides; each run builds the scene with its own."""
+    from meshfree.sweep import scene_runs, scene_task
+
+    scene = tmp_path / "bar.toml"
+    text = (SCENES / "elastic_bar.toml").read_text()
+    scene.write_text(text.replace('material_file = "../materials/', f'material_file = "{SCENES.parent}/materials/'))
+    runs = scene_runs(scene, end_time=2e-6, **{"time_step.number": [0.1, 0.2]})
+    assert [run["set"] for run in runs] == [{"time_step.number": 0.1}, {"time_step.number": 0.2}]
+    records = [scene_task(run) for run in runs]
+    assert records[0]["steps"] > 1.5 * records[1]["steps"]  # half the Courant number, about twice the steps
+    assert all(abs(record["energy_error"]) < 0.01 for record in records)

@@ -278,6 +278,27 @@ def _stretch_or_none(text):
     return value
 
 
+def _TAYLOR_SCENE_KEYS(arguments) -> dict:
+    """The options of `meshfree taylor` that set a value of its preset's scene: option ->
+    (dotted key, value given)."""
+    return {"--hourglass": ("formulation.hourglass", arguments.hourglass),
+            "--a-cs": ("smoother.coefficient", arguments.a_cs),
+            "--reference-update": ("formulation.reference_update", arguments.reference_update),
+            "--friction": ("boundaries.1.friction", arguments.friction)}
+
+
+def _has_key(document, dotted: str) -> bool:
+    node = document
+    for part in dotted.split("."):
+        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        elif isinstance(node, dict) and part in node:
+            node = node[part]
+        else:
+            return False
+    return True
+
+
 def _taylor_scene(arguments) -> dict:
     """The keywords of `taylor.run` from the command line; a bad value raises
     ConfigurationError naming the option."""
@@ -307,14 +328,14 @@ def _taylor_scene(arguments) -> dict:
         scene["test"] = 7 if arguments.test is None else arguments.test
     if arguments.end_time is not None and not (np.isfinite(arguments.end_time) and arguments.end_time > 0.0):
         raise ConfigurationError(f"--end-time must be a positive time in seconds, got {arguments.end_time!r}")
-    # Each stabiliser belongs to one formulation: an option of the other would be ignored.
-    owners = {"--hourglass": ("variational", arguments.hourglass), "--a-cs": ("updated", arguments.a_cs),
-              "--reference-update": ("variational", arguments.reference_update),
-              "--friction": ("variational", arguments.friction)}
-    for option, (formulation, value) in owners.items():
-        if value is not None and arguments.formulation != formulation:
-            raise ConfigurationError(f"{option} {value!r} applies to --formulation {formulation} only; this run is "
-                                     f"--formulation {arguments.formulation}")
+    # An option sets one value of the preset's scene; a formulation whose scene has no such
+    # value would ignore it.
+    preset = taylor.preset_scene(arguments.formulation)
+    for option, (key, value) in _TAYLOR_SCENE_KEYS(arguments).items():
+        if value is not None and not _has_key(preset, key):
+            owners = [name for name in taylor.FORMULATIONS if _has_key(taylor.preset_scene(name), key)]
+            raise ConfigurationError(f"{option} {value!r} applies to --formulation {' or '.join(owners)} only; this "
+                                     f"run is --formulation {arguments.formulation}")
     hourglass = 0.1 if arguments.hourglass is None else arguments.hourglass
     if not 0.0 <= hourglass <= 10.0:
         raise ConfigurationError(f"--hourglass must be in [0, 10], got {hourglass!r}")
@@ -373,13 +394,14 @@ def _run(arguments) -> int:
     import json
 
     from .accounts import accounts
-    from .scenes import SceneError, load_scene
+    from .scenes import SceneError, load_scene, parse_override
     from .simulation import SimulationUnstable
 
     scene_path = Path(arguments.scene)
     output = _output_of(arguments, f"output/{scene_path.stem}")
     try:
-        scene = load_scene(scene_path, failure_directory=output, kernel=arguments.kernel)
+        overrides = [parse_override(text) for text in arguments.set or ()]
+        scene = load_scene(scene_path, failure_directory=output, kernel=arguments.kernel, overrides=overrides)
     except SceneError as error:
         raise ConfigurationError(str(error)) from None
     simulation = scene.simulation
@@ -748,6 +770,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="seconds; default the scene's end_time")
     run.add_argument("--kernel", choices=_registered("kernel"), default=None,
                      help="replace the kernel the scene's [basis] names")
+    run.add_argument("--set", action="append", metavar="KEY=VALUE",
+                     help="change one value of the scene by its dotted key, e.g. formulation.hourglass.coefficient=0.2 "
+                          "or boundaries.1.friction=0 (the value is read as TOML; repeat for several)")
     run.add_argument("--output", default=None, metavar="DIR", help="default output/<scene name>")
     _add_checkpoint_options(run)
     _add_output_options(run, "write an axisymmetric body revolved about its axis, in 3-D")

@@ -16,7 +16,7 @@ Top-level keys and tables::
     [formulation]  kind = "variational_solid" ...
     [[boundaries]] kind = "symmetry_axis" ... (one table per boundary, in order)
     [smoother]   kind = "conservative_smoothing" ... (optional)
-    [time_step]  number = 0.2 ... (`CourantTimeStep`; optional)
+    [time_step]  number = 0.2 ... (kind = "courant", `CourantTimeStep`, the default; optional)
     [output]     vtk_every = 10e-6, vtk_revolve = false (optional)
     [stop]       plastic_work_settled = {window = 5e-6, tolerance = 1e-3},
                  kinetic_energy_below = {fraction = 0.02} (optional; the run ends when all
@@ -36,11 +36,19 @@ and ``volume`` (n,) [m^d, rings in axisymmetric geometry], and optionally
 - ``material``: a material table (as in a material file), or ``material_file``: the path of
   a material file, relative to the scene file;
 - ``density``: the initial density (default the EOS's reference density);
+- ``jitter``, ``seed``: a lattice's particles moved by uniform random offsets of at most
+  ``jitter`` spacings, each on the box's faces staying on its face (`meshfree.setups.jitter`);
 - ``velocity``: a uniform initial velocity, one value per coordinate, or ``radial_velocity``:
   a velocity along R, zero on the axis (radial and axisymmetric geometries);
 - any other state field with a uniform initial value (``specific_energy``, ``temperature``).
 
 A mistake names the key, its line in the file, and what is allowed (`SceneError`).
+
+A scene is also a Python mapping: `build_scene` builds one (the presets of
+`meshfree.problems` read their scene files shipped with the package and build them so), and
+`apply_overrides` changes it by dotted keys (``formulation.hourglass.coefficient``,
+``boundaries.1.friction``), as ``meshfree run --set KEY=VALUE`` does. In a mapping, a
+component may also be given as the object itself (``body.material``, ``basis.kernel``).
 """
 
 from __future__ import annotations
@@ -57,12 +65,12 @@ from . import plugins
 from .material_files import MaterialFileError, load_material, material_from_table, read_toml
 from .particles import FIELD_KINDS
 
-__all__ = ["SceneError", "Scene", "load_scene"]
+__all__ = ["SceneError", "Scene", "load_scene", "build_scene", "apply_overrides", "parse_override"]
 
 TOP_LEVEL = {"end_time", "geometry", "body", "basis", "formulation", "boundaries", "smoother", "time_step", "output",
              "stop"}
 BODY_KEYS = {"lower", "upper", "spacing", "particles", "smoothing_ratio", "particle_file", "smoothing_length",
-             "material", "material_file", "density", "velocity", "radial_velocity"}
+             "material", "material_file", "density", "velocity", "radial_velocity", "jitter", "seed"}
 OUTPUT_KEYS = {"vtk_every", "vtk_revolve"}
 #: The stop criteria a scene's [stop] table can combine (all must hold), by key.
 STOP_KEYS = ("plastic_work_settled", "kinetic_energy_below")
@@ -130,9 +138,10 @@ class Scene:
         return None if self.stop is None else self.stop()
 
 
-def load_scene(path, *, failure_directory=".", kernel: str | None = None) -> Scene:
+def load_scene(path, *, failure_directory=".", kernel: str | None = None, overrides=None) -> Scene:
     """Read and build the scene file at ``path`` (module docstring); ``kernel``, a registered
-    kernel name, replaces the one the scene's basis names."""
+    kernel name, replaces the one the scene's basis names; ``overrides`` (dotted key ->
+    value) change the file's values first (`apply_overrides`)."""
     path = Path(path)
     document, text = read_toml(path, "scene file", SceneError)
     if kernel is not None:
@@ -140,12 +149,77 @@ def load_scene(path, *, failure_directory=".", kernel: str | None = None) -> Sce
         if not isinstance(basis, dict):
             raise SceneError(f"{path.name}: --kernel {kernel} replaces the [basis] kernel, but the scene has no [basis] table")
         basis["kernel"] = kernel
+    if overrides:
+        document = apply_overrides(document, overrides, where=path.name)
     return _Builder(path, _Lines(text)).scene(document, failure_directory)
 
 
+def build_scene(document: dict, *, name: str = "scene", directory=".", failure_directory=".",
+                own_messages: bool = False) -> Scene:
+    """Build a scene from a mapping laid out as a scene file (module docstring); ``name``
+    names it in messages, ``directory`` is where its relative paths start. With
+    ``own_messages`` a component that refuses its parameters raises its own message alone
+    (for a preset, whose user typed keywords, not the scene's tables)."""
+    return _Builder(Path(directory) / name, _Lines(""), own_messages=own_messages).scene(document, failure_directory)
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` of ``--set``: the value read as TOML (a number, a boolean, a quoted
+    string, a list, an inline table; a bare word is taken as a string)."""
+    import tomllib
+
+    key, separator, value = text.partition("=")
+    key = key.strip()
+    if not separator or not key:
+        raise SceneError(f"--set {text!r}: expected KEY=VALUE, e.g. formulation.hourglass.coefficient=0.2")
+    try:
+        return key, tomllib.loads(f"value = {value.strip()}")["value"]
+    except tomllib.TOMLDecodeError:
+        return key, value.strip()
+
+
+def apply_overrides(document: dict, overrides, *, where: str = "scene") -> dict:
+    """A copy of ``document`` with each dotted key of ``overrides`` (a mapping, or pairs) set
+    to its value; an index selects an element of an array of tables (``boundaries.1.friction``);
+    the value None removes the key. A key through a value that is not a table names both."""
+    import copy
+
+    result = copy.deepcopy(document)
+    for key, value in (overrides.items() if isinstance(overrides, dict) else overrides):
+        parts = key.split(".")
+        node = result
+        for depth, part in enumerate(parts[:-1]):
+            done = ".".join(parts[: depth + 1])
+            if isinstance(node, list):
+                if not (part.isdigit() and int(part) < len(node)):
+                    raise SceneError(f"{where}: {key} = {value!r}: {done!r} must index one of the {len(node)} tables")
+                node = node[int(part)]
+            elif isinstance(node, dict):
+                if part not in node and value is not None:
+                    node[part] = {}
+                node = node.get(part)
+                if node is None:
+                    break
+            else:
+                raise SceneError(f"{where}: {key} = {value!r}: {'.'.join(parts[:depth])!r} is a value, not a table")
+        else:
+            last = parts[-1]
+            if isinstance(node, list):
+                if not (last.isdigit() and int(last) < len(node)):
+                    raise SceneError(f"{where}: {key} = {value!r}: {last!r} must index one of the {len(node)} tables")
+                node[int(last)] = value
+            elif not isinstance(node, dict):
+                raise SceneError(f"{where}: {key} = {value!r}: {'.'.join(parts[:-1])!r} is a value, not a table")
+            elif value is None:
+                node.pop(last, None)
+            else:
+                node[last] = value
+    return result
+
+
 class _Builder:
-    def __init__(self, path: Path, lines: _Lines):
-        self.path, self.lines = path, lines
+    def __init__(self, path: Path, lines: _Lines, own_messages: bool = False):
+        self.path, self.lines, self.own_messages = path, lines, own_messages
 
     def fail(self, table: str, key: str | None, message: str):
         where = f"[{table}]" + (f".{key}" if key else "") if table else (key or "the scene")
@@ -177,9 +251,10 @@ class _Builder:
         smoother = self.component("smoother", document["smoother"], "smoother") if "smoother" in document else None
         extra = {}
         if "time_step" in document:
-            from .timestepping import CourantTimeStep
-
-            extra["time_step"] = self.instance(CourantTimeStep, document["time_step"], "time_step")
+            table = document["time_step"]
+            if isinstance(table, dict) and "kind" not in table:
+                table = {"kind": "courant", **table}  # the one rule meshfree ships
+            extra["time_step"] = self.component("time_step", table, "time_step")
         output = document.get("output", {})
         for key in output:
             if key not in OUTPUT_KEYS:
@@ -193,6 +268,8 @@ class _Builder:
                                     formulation=formulation, boundaries=boundaries, smoother=smoother,
                                     failure_directory=failure_directory, **extra)
         except ConfigurationError as error:
+            if self.own_messages:
+                raise
             raise SceneError(f"{self.path.name}: the scene's components do not fit together: {error}") from None
         return Scene(simulation=simulation, end_time=end_time, vtk_every=vtk_every,
                      vtk_revolve=bool(output.get("vtk_revolve", False)), source=document, stop=stop)
@@ -285,6 +362,15 @@ class _Builder:
         ratio = table.get("smoothing_ratio", 1.5)
         if not (isinstance(ratio, (int, float)) and ratio > 0):
             self.fail("body", "smoothing_ratio", f"must be a positive h / spacing, got {ratio!r}")
+        jitter, seed = table.get("jitter", 0.0), table.get("seed", 0)
+        if not (isinstance(jitter, (int, float)) and 0.0 <= jitter < 0.5):
+            self.fail("body", "jitter", f"must be a fraction of the spacing in [0, 0.5), got {jitter!r}")
+        if not (isinstance(seed, int) and not isinstance(seed, bool)):
+            self.fail("body", "seed", f"must be an integer, got {seed!r}")
+        if jitter:
+            from .setups import jitter as jittered
+
+            points = jittered(points, np.asarray(spacings), jitter, lower=lower, upper=upper, seed=seed)
         return points, volumes, ratio * spacings[0]
 
     def particle_file(self, table, dim):
@@ -321,6 +407,10 @@ class _Builder:
         return points, volumes, smoothing_length
 
     def material(self, table):
+        from .materials import Material
+
+        if isinstance(table.get("material"), Material) and "material_file" not in table:
+            return table["material"]  # given as the object (a scene built from Python)
         if ("material" in table) == ("material_file" in table):
             self.fail("body", None, "needs exactly one of a [body.material] table and material_file")
         try:
@@ -378,6 +468,8 @@ class _Builder:
         try:
             return cls(**arguments)
         except (TypeError, ValueError) as error:
+            if self.own_messages:
+                raise SceneError(str(error)) from None
             self.fail(where, None, f"({cls.__name__}): {error}")
 
     @staticmethod

@@ -23,6 +23,9 @@ its error and the others go on.
 dask.distributed does the scheduling, worker management and fault handling that a campaign
 outgrowing one machine needs; writing our own would serve users worse.
 
+A sweep of any scene file is `scene_task` over `scene_runs`: the scene's path, its end time
+and dotted overrides (`meshfree.scenes.apply_overrides`), one dict per run.
+
 Examples
 --------
 >>> from meshfree.sweep import product
@@ -43,7 +46,7 @@ from typing import Callable, Sequence
 
 from .checkpoints import code_version
 
-__all__ = ["product", "run_name", "run_sweep", "load_results", "write_record"]
+__all__ = ["product", "run_name", "run_sweep", "load_results", "write_record", "scene_runs", "scene_task"]
 
 
 def product(**ranges) -> list[dict]:
@@ -52,9 +55,38 @@ def product(**ranges) -> list[dict]:
     return [dict(zip(names, values)) for values in itertools.product(*(ranges[name] for name in names))]
 
 
+def scene_runs(scene, *, end_time: float | None = None, **ranges) -> list[dict]:
+    """The runs of a sweep of the scene file ``scene``: every combination of the dotted keys'
+    values (``scene_runs("rod.toml", **{"formulation.hourglass.coefficient": [0.05, 0.1]})``),
+    each a parameter dict of `scene_task`."""
+    return [{"scene": str(scene), "end_time": end_time, "set": combination} for combination in product(**ranges)]
+
+
+def scene_task(parameters: dict) -> dict:
+    """One run of a scene sweep: the scene file ``parameters["scene"]`` with the dotted
+    overrides ``parameters["set"]``, to its end time (``parameters["end_time"]`` or the
+    scene's) or its stop criterion; returns the steps, the end time and the accounts."""
+    from .accounts import accounts
+    from .scenes import load_scene
+
+    scene = load_scene(parameters["scene"], overrides=parameters.get("set") or {})
+    end_time = parameters.get("end_time") or scene.end_time
+    if end_time is None:
+        raise ValueError(f"{parameters['scene']} sets no end_time; give end_time in the sweep's runs")
+    simulation = scene.simulation
+    simulation.run(end_time, progress=False, stop_when=scene.stop_when())
+    return {"steps": int(simulation.state.step), "end_time": float(simulation.state.time), **accounts(simulation)}
+
+
 def run_name(parameters: dict) -> str:
-    """A file-safe name of one run from its parameters, e.g. ``a_cs=0.2,test=7``."""
-    return ",".join(f"{key}={parameters[key]}" for key in sorted(parameters)).replace("/", "_")
+    """A file-safe name of one run from its parameters, e.g. ``a_cs=0.2,test=7`` (a nested
+    mapping, such as a scene run's overrides, by its own keys and values)."""
+    def shown(value):
+        if isinstance(value, dict):
+            return "{" + ",".join(f"{key}={shown(value[key])}" for key in sorted(value)) + "}"
+        return str(value)
+
+    return ",".join(f"{key}={shown(parameters[key])}" for key in sorted(parameters)).replace("/", "_")
 
 
 def _guarded(task: Callable[[dict], dict], parameters: dict, threads: int | None = None, extra=None) -> dict:

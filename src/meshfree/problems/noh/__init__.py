@@ -13,10 +13,11 @@ import time as clock
 from ...simulation import SimulationUnstable
 from .analysis import analyse, exact_solution, l1_error, profile, shock_radius
 from .report import figures_from, plot, text_report, write_outputs
-from .scene import DEFAULT_VISCOSITY, ERROR_WINDOW, GAMMA, LAGRANGIAN, POST_SHOCK, build
+from .scene import DEFAULT_VISCOSITY, ERROR_WINDOW, GAMMA, LAGRANGIAN, POST_SHOCK, build, preset_scene
 
 __all__ = ["exact_solution", "build", "analyse", "shock_radius", "l1_error", "profile", "write_outputs", "plot", "figures_from",
-           "text_report", "LAGRANGIAN", "GAMMA", "POST_SHOCK", "ERROR_WINDOW", "DEFAULT_VISCOSITY", "case"]
+           "text_report", "LAGRANGIAN", "GAMMA", "POST_SHOCK", "ERROR_WINDOW", "DEFAULT_VISCOSITY", "case",
+           "preset_scene"]
 
 
 def case(parameters: dict) -> dict:

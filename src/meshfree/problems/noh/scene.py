@@ -4,21 +4,17 @@ speed, and the components that run it."""
 
 from __future__ import annotations
 
+import tomllib
+from importlib import resources
 
 import numpy as np
 
-from ... import plugins, setups
-from ...balance import BalanceLaws
-from ...boundaries import SymmetryAxis
+from ... import plugins
 from ...dissipation import ArtificialHeatConduction, ArtificialViscosity, CompressionViscosity
-from ...eos import IdealGasEOS
-from ...geometry import CylindricalRadial
-from ...materials import IdealGas
+from ...scenes import build_scene
 from ...simulation import Simulation
-from ...smoothers import ConservativeSmoothing
-from ...timestepping import CourantTimeStep
 
-__all__ = ["GAMMA", "LAGRANGIAN", "DEFAULT_VISCOSITY", "build"]
+__all__ = ["GAMMA", "LAGRANGIAN", "DEFAULT_VISCOSITY", "build", "preset_scene"]
 
 GAMMA = 5.0 / 3.0
 POST_SHOCK = {"density": 16.0, "pressure": 16.0 / 3.0, "radial_velocity": 0.0, "specific_energy": 0.5}
@@ -67,48 +63,33 @@ def build(
     ``jitter`` moves every particle but the one on the axis and the outer one by a uniform
     random offset of at most that fraction of the spacing (`meshfree.setups.jitter`, with
     ``seed``), keeping the lattice's ring masses: a disordered cloud.
+
+    The scene is the preset's file shipped with the package (`preset_scene`) with these
+    keywords filled in, built by `meshfree.scenes.build_scene` (the code of `meshfree run`).
     """
     if particles < 10:
         raise ValueError(f"particles must be at least 10, got {particles!r}")
     if not (np.isfinite(smoothing_ratio) and smoothing_ratio > 0.0):
         raise ValueError(f"smoothing_ratio (h / spacing) must be positive, got {smoothing_ratio!r}")
-    builder = plugins.lookup("basis", basis)
+    plugins.lookup("basis", basis)  # an unknown name fails here, naming the registered ones
     if lagrangian not in LAGRANGIAN:
         raise ValueError(f"lagrangian must be one of {LAGRANGIAN}, got {lagrangian!r}")
-    formulation = plugins.lookup("formulation", f"{lagrangian}_lagrangian")
-    if kernel is None:
-        kernel = "revised_gaussian"
-    if isinstance(kernel, str):
-        kernel = plugins.lookup("kernel", kernel)()
-    geometry = CylindricalRadial()
-    radius = np.linspace(0.0, 1.0, particles)
-    spacing = radius[1] - radius[0]
-    lattice = radius[:, None]
-    volumes = geometry.lattice_volumes(lattice, spacing, [0.0], [1.0])
-    points = setups.jitter(lattice, spacing, jitter, lower=[0.0], upper=[1.0], seed=seed)
-    radius = points[:, 0]
-    velocity = np.where(radius > 0.0, -1.0, 0.0)[:, None]
-    return Simulation(
-        initial={
-            "position": points,
-            "velocity": velocity,
-            "mass": 1.0 * volumes,
-            "density": np.ones(particles),
-            "specific_energy": np.zeros(particles),
-            "smoothing_length": smoothing_ratio * spacing,
-        },
-        geometry=geometry,
-        basis=builder(kernel=kernel),
-        material=IdealGas(eos=IdealGasEOS(gamma=GAMMA)),
-        formulation=formulation(
-            balance=BalanceLaws(artificial_viscosity=artificial_viscosity, heat_conduction=heat_conduction)),
-        boundaries=[SymmetryAxis(mirror=mirror)],
-        smoother=ConservativeSmoothing(
-            coefficient=a_cs, conserve_energy=True,
-            fields=("velocity",) if lagrangian == "total" else ("density", "velocity"),
-        ),
-        time_step=CourantTimeStep(number=courant_number, compression_number=compression_number),
-        failure_directory=failure_directory,
-    )
+    if not (isinstance(jitter, (int, float)) and 0.0 <= jitter < 0.5):
+        raise ValueError(f"jitter must be a fraction of the spacing in [0, 0.5), got {jitter!r}")
+    document = preset_scene()
+    document["body"].update(particles=int(particles), smoothing_ratio=smoothing_ratio, jitter=jitter, seed=seed)
+    document["basis"].update(kind=basis, kernel=kernel if kernel is not None else "revised_gaussian")
+    document["formulation"] = {"kind": f"{lagrangian}_lagrangian",
+                               "balance": {"artificial_viscosity": artificial_viscosity,
+                                           "heat_conduction": heat_conduction}}
+    document["boundaries"][0]["mirror"] = mirror
+    document["smoother"].update(coefficient=a_cs, fields=["velocity"] if lagrangian == "total" else ["density", "velocity"])
+    document["time_step"].update(number=courant_number, compression_number=compression_number)
+    return build_scene(document, name="noh.toml", failure_directory=failure_directory, own_messages=True).simulation
 
 
+def preset_scene() -> dict:
+    """The scene of the Noh preset as a mapping (`meshfree.scenes`), read from its file shipped
+    with the package; `build` fills in its keywords."""
+    with resources.files("meshfree.problems").joinpath("data", "noh.toml").open("rb") as handle:
+        return tomllib.load(handle)

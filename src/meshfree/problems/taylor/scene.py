@@ -18,25 +18,19 @@ Two formulations (docs/taylor.md):
 from __future__ import annotations
 
 import csv
+import tomllib
 from importlib import resources
 
 import numpy as np
 from attrs import field, frozen, validators
 
-from ... import plugins, setups
-from ...balance import BalanceLaws
-from ...boundaries import RigidAnvil, SymmetryAxis, TractionFree
-from ...dissipation import BulkViscosity, HourglassViscosity
-from ...formulations import UpdatedLagrangian, VariationalSolid
-from ...geometry import Axisymmetric
+from ... import plugins
 from ...materials import JohnsonCook, Material
-from ...setups import rod_lattice
+from ...scenes import build_scene
 from ...simulation import Simulation
-from ...smoothers import ConservativeSmoothing
-from ...timestepping import CourantTimeStep
 
 __all__ = ["Rod", "TEST_TABLE", "TEST7_REFERENCE", "HOUSE_LEWIS", "FORMULATIONS", "ANVIL_FRICTION", "build",
-           "house_lewis"]
+           "house_lewis", "preset_scene"]
 
 FORMULATIONS = ("variational", "updated")
 #: The anvil's coefficient of Coulomb friction for the variational formulation: the top of the
@@ -123,7 +117,11 @@ def build(
     conservative-smoothing coefficient of the updated one. ``jitter`` moves the particles by
     uniform random offsets of at most that fraction of the spacing (`meshfree.setups.jitter`,
     with ``seed``); those on the axis, the mantle, the impact face and the free end stay on
-    their surface, and the ring masses are the lattice's."""
+    their surface, and the ring masses are the lattice's.
+
+    The scene is the preset's file shipped with the package (`preset_scene`), with these
+    keywords filled in, built by `meshfree.scenes.build_scene`: the code that builds every
+    scene file (`meshfree run`)."""
     if rod is not None and test is not None:
         raise ValueError(f"give either rod= or test=, not both (got test={test!r})")
     if rod is None:
@@ -150,41 +148,40 @@ def build(
                          f"of {material.name}: it would have no strength")
     if not (np.isfinite(smoothing_ratio) and smoothing_ratio > 0.0):
         raise ValueError(f"smoothing_ratio (h / spacing) must be positive, got {smoothing_ratio!r}")
-    builder = plugins.lookup("basis", basis)
-    if kernel is None:
-        kernel = plugins.lookup("kernel", "revised_gaussian")()
-    elif isinstance(kernel, str):
-        kernel = plugins.lookup("kernel", kernel)()
-    points, volumes, spacings = rod_lattice(rod.radius, rod.length, radial_particles)
-    points = setups.jitter(points, spacings, jitter, lower=[0.0, 0.0], upper=[rod.radius, rod.length], seed=seed)
-    n = points.shape[0]
-    density = material.eos.reference_density
-    velocity = np.zeros((n, 2))
-    velocity[:, 1] = -rod.speed
-    initial = {
-        "position": points,
-        "velocity": velocity,
-        "mass": density * volumes,
-        "density": np.full(n, density),
-        "smoothing_length": smoothing_ratio * spacings[0],
-    }
-    initial.update(material.internal_fields)
-    if rod.temperature is not None and "temperature" in initial:
-        initial["temperature"] = rod.temperature
-    common = dict(initial=initial, geometry=Axisymmetric(), basis=builder(kernel=kernel), material=material,
-                  time_step=CourantTimeStep(number=courant_number), failure_directory=failure_directory)
+    if not (isinstance(radial_particles, (int, np.integer)) and radial_particles >= 3):
+        raise ValueError(f"radial_particles must be an integer of at least 3, got {radial_particles!r}")
+    if not (isinstance(jitter, (int, float)) and 0.0 <= jitter < 0.5):
+        raise ValueError(f"jitter must be a fraction of the spacing in [0, 0.5), got {jitter!r}")
+    plugins.lookup("basis", basis)  # an unknown name fails here, naming the registered ones
+    if isinstance(kernel, str) or kernel is None:
+        kernel = plugins.lookup("kernel", kernel or "revised_gaussian")()
+    document = preset_scene(formulation)
+    body = document["body"]
+    body.update(upper=[rod.radius, rod.length], particles=int(radial_particles), smoothing_ratio=smoothing_ratio,
+                velocity=[0.0, -rod.speed], material=material, jitter=jitter, seed=seed)
+    if rod.temperature is not None and "temperature" in material.internal_fields:
+        body["temperature"] = rod.temperature
+    document["basis"].update(kind=basis, kernel=kernel)
+    document["time_step"]["number"] = courant_number
     if formulation == "variational":
-        return Simulation(
-            **common,
-            formulation=VariationalSolid(
-                hourglass=HourglassViscosity(coefficient=hourglass) if hourglass > 0.0 else None,
-                bulk_viscosity=BulkViscosity(), reference_update=reference_update,
-            ),
-            boundaries=[SymmetryAxis(mirror=True), RigidAnvil(axis=1, position=0.0, mirror=True, friction=friction)],
-        )
-    return Simulation(
-        **common,
-        formulation=UpdatedLagrangian(balance=BalanceLaws(energy=False)),
-        boundaries=[SymmetryAxis(mirror=True), RigidAnvil(axis=1, position=0.0), TractionFree()],
-        smoother=ConservativeSmoothing(coefficient=a_cs),
-    )
+        solid = document["formulation"]
+        solid["reference_update"] = reference_update
+        if hourglass > 0.0:
+            solid["hourglass"]["coefficient"] = hourglass
+        else:
+            del solid["hourglass"]
+        document["boundaries"][1]["friction"] = friction
+    else:
+        document["smoother"]["coefficient"] = a_cs
+    return build_scene(document, name=f"taylor_{formulation}.toml", failure_directory=failure_directory,
+                       own_messages=True).simulation
+
+
+def preset_scene(formulation: str = "variational") -> dict:
+    """The scene the preset of ``formulation`` builds, as a mapping (`meshfree.scenes`), read
+    from its file shipped with the package; `build` fills in the rod, the material and its
+    keywords."""
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
+    with resources.files("meshfree.problems").joinpath("data", f"taylor_{formulation}.toml").open("rb") as handle:
+        return tomllib.load(handle)
