@@ -215,3 +215,21 @@ def test_a_scene_sweep_runs_each_override(tmp_path):
     records = [scene_task(run) for run in runs]
     assert records[0]["steps"] > 1.5 * records[1]["steps"]  # half the Courant number, about twice the steps
     assert all(abs(record["energy_error"]) < 0.01 for record in records)
+
+
+def test_a_scene_names_a_contact_by_its_surface_and_laws(tmp_path):
+    """``kind = "contact"`` with its plane and laws as nested tables builds the contact
+    component; with a plane normal to the bar it runs the elastic-bar scene as its penalty
+    anvil does, to the bit."""
+    from meshfree.contacts import Contact, Plane
+
+    scene = tmp_path / "bar.toml"
+    text = (SCENES / "elastic_bar.toml").read_text()
+    scene.write_text(text.replace('material_file = "../materials/', f'material_file = "{SCENES.parent}/materials/'))
+    contact = {"kind": "contact", "surface": {"normal": [0.0, 1.0], "point": [0.0, 0.0]}, "normal": {"stiffness": 4.0}}
+    with_contact = load_scene(scene, overrides={"boundaries.0": contact}).simulation
+    assert with_contact.boundaries[0] == Contact(surface=Plane(normal=(0.0, 1.0), point=(0.0, 0.0)))
+    anvil = load_scene(scene).simulation
+    for simulation in (with_contact, anvil):
+        simulation.run(1.0, max_steps=60, progress=False)
+    np.testing.assert_array_equal(with_contact.state.velocity, anvil.state.velocity)

@@ -84,6 +84,11 @@ class Boundary(Component):
         """The plane across which a formulation should mirror the particles (default: none)."""
         return None
 
+    def check_geometry(self, geometry) -> str | None:
+        """Why this boundary does not fit ``geometry``, for `Simulation`'s check before the first
+        step (default: it fits)."""
+        return None
+
 
 @frozen(kw_only=True)
 class SymmetryAxis(Boundary):

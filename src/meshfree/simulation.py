@@ -180,6 +180,9 @@ class Simulation:
             if isinstance(axis, int) and axis >= dim:
                 problems.append(f"boundary {index} ({type(boundary).__name__}) acts along axis {axis}, but "
                                 f"{self.geometry.name} geometry has only axes 0-{dim - 1}")
+            unfit = boundary.check_geometry(self.geometry)
+            if unfit:
+                problems.append(f"boundary {index} ({type(boundary).__name__}): {unfit}")
         kernel = self.basis.kernel
         if dim not in kernel.dimensions:
             problems.append(f"kernel {kernel.name} is valid in dimensions {kernel.dimensions}, but {self.geometry.name} is {dim}-D")

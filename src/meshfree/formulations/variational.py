@@ -360,15 +360,16 @@ class SolidWorkspace(Workspace):
     # ------------------------------------------------------------------ the system interface
     def constrain_velocity(self, state, kick=0.0) -> None:
         for boundary in self.boundaries:
-            if getattr(boundary, "friction", 0.0) > 0.0:
+            if "apply_friction" in boundary.needs_hooks:
                 self._friction(state, boundary, kick)
             removed = boundary.constrain_velocity(state, self.on_axis)
             if getattr(boundary, "removes_kinetic_energy", False):
                 self._account_removal("the anvil's contact condition", boundary.axis, removed)
 
     def _friction(self, state, anvil, kick) -> None:
-        """The anvil's friction over this kick (`RigidAnvil.apply_friction`), its heat
-        deposited in the particles in contact and its impulse in `constraint_impulse`."""
+        """A contact's friction over this kick (`RigidAnvil.apply_friction`,
+        `meshfree.contacts.Contact.apply_friction`), its heat deposited in the particles in
+        contact and its impulse in `constraint_impulse`."""
         if self.friction_step_heat is None:
             self.friction_step_heat = np.zeros(self.real_count)
             self.friction_impulse = np.zeros(self.constraint_impulse.size)

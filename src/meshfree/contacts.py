@@ -1,0 +1,218 @@
+"""Contacts: a body against a rigid surface, as components composed of a surface, a normal
+law and an optional tangential law.
+
+``Contact(surface=Plane(normal=..., point=...), normal=Penalty(...), tangential=Coulomb(...))``
+is a `meshfree.boundaries.Boundary` that declares the hooks it needs, so that a formulation
+that would not apply it refuses it by name (`meshfree.formulations.Formulation.hook_problems`):
+
+- the normal law adds its force through ``add_acceleration`` and stores a potential energy
+  (the ``contact`` line of the energy account);
+- the tangential law acts on the velocity after each kick (``apply_friction``) and returns
+  the heat it made, which the formulation deposits in the material
+  (`meshfree.materials.Material.deposit_heat`) and books (the ``friction_heat`` line).
+
+The plane may have any orientation in a planar geometry; in an axisymmetric one a plane is
+normal to the axis of symmetry (any other "plane" of (R, Z) would be a cone), and `Contact`
+says so before the first step.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from attrs import field, frozen, validators
+
+from .boundaries import Boundary
+
+__all__ = ["Plane", "Penalty", "Coulomb", "Contact"]
+
+
+def _unit(value) -> tuple[float, ...]:
+    vector = np.asarray(value, dtype=float).reshape(-1)
+    length = float(np.linalg.norm(vector))
+    if not (vector.size in (1, 2, 3) and np.all(np.isfinite(vector)) and length > 0.0):
+        raise ValueError(f"a plane's normal must be a non-zero vector of 1-3 finite components, got {value!r}")
+    return tuple(float(component) for component in vector / length)
+
+
+def _point(value) -> tuple[float, ...]:
+    vector = np.asarray(value, dtype=float).reshape(-1)
+    if not (vector.size in (1, 2, 3) and np.all(np.isfinite(vector))):
+        raise ValueError(f"a plane's point must be 1-3 finite coordinates, got {value!r}")
+    return tuple(float(component) for component in vector)
+
+
+@frozen(kw_only=True)
+class Plane:
+    """The plane through ``point`` with outward unit ``normal`` (normalised here): the body
+    lies on the side the normal points to, and ``gap = (x - point) . normal`` is negative
+    where a particle has passed through it."""
+
+    normal: tuple = field(converter=_unit)
+    point: tuple = field(converter=_point)
+
+    def __attrs_post_init__(self):
+        if len(self.normal) != len(self.point):
+            raise ValueError(f"the plane's normal {self.normal} and point {self.point} have different dimensions")
+
+    @property
+    def dim(self) -> int:
+        return len(self.normal)
+
+    def gap(self, position) -> np.ndarray:
+        return (np.asarray(position) - np.asarray(self.point)) @ np.asarray(self.normal)
+
+
+@frozen(kw_only=True)
+class Penalty:
+    """A penalty spring per particle along the normal (e.g. Belytschko, Liu & Moran, Nonlinear
+    Finite Elements, 2000, section 10.3): ``f_i = k_i max(-gap_i, 0)`` with ``k_i = stiffness
+    m_i (c_i / h_i)**2`` fixed at time 0, so that its energy ``k_i gap_i**2 / 2`` is a
+    potential (as `meshfree.boundaries.PenaltyAnvil`, whose scaling and stability it shares)."""
+
+    stiffness: float = field(default=4.0, converter=float, validator=[validators.gt(0.0), validators.le(25.0)])
+
+
+@frozen(kw_only=True)
+class Coulomb:
+    """Coulomb friction with stick and slip at the level of a kick's impulses (Moreau 1988,
+    as `meshfree.boundaries.RigidAnvil`'s): over a kick of length ``kick`` the tangential
+    velocity changes by at most ``coefficient`` times the normal impulse per unit mass,
+    ``kick * k_i max(-gap_i, 0) / m_i``, against its direction; the kinetic energy it removes
+    is heat of that particle."""
+
+    coefficient: float = field(converter=float, validator=[validators.ge(0.0), validators.le(10.0)])
+
+
+@frozen(kw_only=True)
+class Contact(Boundary):
+    """A body against a rigid ``surface`` (module docstring): the ``normal`` law's force, and
+    the ``tangential`` law's friction where one is given. ``in_contact`` is 1 where a
+    particle has passed through the surface."""
+
+    surface: Plane = field(validator=validators.instance_of(Plane))
+    normal: Penalty = field(factory=Penalty, validator=validators.instance_of(Penalty))
+    tangential: Coulomb | None = field(default=None, validator=validators.optional(validators.instance_of(Coulomb)))
+
+    @property
+    def provides(self):
+        fields = {"in_contact", "contact_stiffness"}
+        if self.tangential is not None:
+            fields |= {"contact_reaction", "friction_heat"}
+        return frozenset(fields)
+
+    @property
+    def reads(self):
+        return frozenset({"position", "velocity", "mass", "sound_speed", "smoothing_length"}) | self.provides
+
+    @property
+    def writes(self):
+        return frozenset({"velocity"}) | self.provides
+
+    @property
+    def needs_hooks(self):
+        hooks = {"initialise", "add_acceleration", "after_step", "energy_terms"}
+        return frozenset(hooks | ({"apply_friction"} if self.tangential is not None else set()))
+
+    def check_geometry(self, geometry) -> str | None:
+        """Why this contact does not fit ``geometry`` (None: it does)."""
+        if self.surface.dim != geometry.dim:
+            return f"its plane is {self.surface.dim}-D but {geometry.name} geometry is {geometry.dim}-D"
+        if geometry.radial_axis is not None and abs(self.surface.normal[geometry.radial_axis]) > 0.0:
+            return (f"its normal {self.surface.normal} has a component along the radial axis of {geometry.name} "
+                    f"geometry, where a plane must be normal to the axis of symmetry")
+        return None
+
+    def initialise(self, state, on_axis):
+        state.contact_stiffness[...] = (self.normal.stiffness * state.mass
+                                        * (state.sound_speed / state.smoothing_length) ** 2)
+        for name in self.provides - {"in_contact", "contact_stiffness"}:
+            state.arrays[name][...] = 0.0
+        self.after_step(state, on_axis)
+
+    def add_acceleration(self, state, acceleration):
+        reaction = state.contact_reaction if self.tangential is not None else _NO_REACTION
+        _add_plane_penalty(state.position, state.contact_stiffness, state.mass, np.asarray(self.surface.normal),
+                           np.asarray(self.surface.point), acceleration, reaction)
+
+    def apply_friction(self, state, kick, step_heat, impulse):
+        """The tangential law over a kick of length ``kick`` [s]; ``step_heat`` (J/kg per
+        particle) receives its heat, ``impulse`` the momentum it changed. Returns the heat [J]."""
+        return _plane_coulomb(state.velocity, state.acceleration, state.mass, state.in_contact, state.contact_reaction,
+                              np.asarray(self.surface.normal), self.tangential.coefficient, float(kick),
+                              state.friction_heat, step_heat, impulse)
+
+    def after_step(self, state, on_axis):
+        state.in_contact[...] = self.surface.gap(state.position) < 0.0
+
+    def energy_terms(self, state):
+        penetration = np.maximum(-self.surface.gap(state.position), 0.0)
+        terms = {"contact": float((0.5 * state.contact_stiffness * penetration**2).sum())}
+        if self.tangential is not None:
+            terms["friction_heat"] = float(np.dot(state.mass, state.friction_heat))
+        return terms
+
+
+_NO_REACTION = np.empty(0)
+
+
+@numba.njit(cache=True)
+def _add_plane_penalty(position, stiffness, mass, normal, point, acceleration, reaction):
+    """a_i += k_i max(-gap_i, 0) n / m_i (`Penalty`); the normal acceleration into ``reaction``
+    where it is kept (friction needs it)."""
+    keep = reaction.size == mass.size
+    dim = normal.size
+    for i in range(mass.size):
+        gap = 0.0
+        for a in range(dim):
+            gap += (position[i, a] - point[a]) * normal[a]
+        push = stiffness[i] * (-gap) / mass[i] if gap < 0.0 else 0.0
+        if keep:
+            reaction[i] = push
+        if push != 0.0:
+            for a in range(dim):
+                acceleration[i, a] += push * normal[a]
+
+
+@numba.njit(cache=True)
+def _plane_coulomb(velocity, acceleration, mass, in_contact, reaction, normal, coefficient, kick, friction_heat,
+                   step_heat, impulse):
+    """`Coulomb` at the particles in contact: the tangential velocity U - (U.n) n falls by at
+    most ``coefficient * kick * reaction``. The heat is the kinetic energy this removes at the
+    whole step the kick is centred on, of the velocity ``U - kick a / 2`` (the one the energy
+    account measures, `meshfree.integrators.CentralDifference.synchronised_velocity`): so booked,
+    the account closes to the integrator's second order; the half-step velocity's energy
+    change, which the rigid anvil books, leaves a first-order error where the tangential
+    acceleration at the surface is large (measured: 4.8 % of the energy of an oblique impact
+    at C = 0.2, halving with C)."""
+    dim = normal.size
+    total = 0.0
+    for a in range(dim):
+        impulse[a] = 0.0
+    for i in range(mass.size):
+        step_heat[i] = 0.0
+        if in_contact[i] <= 0.5:
+            continue
+        along = 0.0
+        for a in range(dim):
+            along += velocity[i, a] * normal[a]
+        tangential = 0.0
+        for a in range(dim):
+            component = velocity[i, a] - along * normal[a]
+            tangential += component * component
+        tangential = np.sqrt(tangential)
+        limit = coefficient * kick * max(reaction[i], 0.0)
+        if tangential == 0.0 or limit <= 0.0:
+            continue
+        scale = max(tangential - limit, 0.0) / tangential  # 0: it sticks
+        heat = 0.0
+        for a in range(dim):
+            change = (scale - 1.0) * (velocity[i, a] - along * normal[a])
+            centred = velocity[i, a] - 0.5 * kick * acceleration[i, a]
+            heat -= change * (centred + 0.5 * change)
+            impulse[a] += mass[i] * change
+            velocity[i, a] += change
+        step_heat[i] = heat
+        friction_heat[i] += heat
+        total += mass[i] * heat
+    return total
