@@ -431,3 +431,27 @@ def test_a_material_without_kernels_works_and_is_named_as_slow():
     high.flow_stress_into(np.array([0.1]), np.array([1.0]), np.array([293.0]), out)
     assert out[0] == pytest.approx(1.1 * float(steel.flow_stress(np.array([0.1]), np.array([1.0]),
                                                                    np.array([293.0]))[0]), rel=1e-14)
+
+
+def test_a_composed_solid_is_the_built_in_material_to_the_bit():
+    """`Solid(eos=..., strength=...)` composes any EOS of the density with any flow-stress
+    law; with the Johnson-Cook law and the 4340 steel's constants on a Mie-Grueneisen EOS it
+    runs a short rod exactly as `JohnsonCook` on that EOS (one kernel, one specialisation),
+    and a material file builds it from ``[material.strength]``."""
+    from meshfree.material_files import material_from_table, material_table
+    from meshfree.problems import taylor
+
+    eos = mf.eos.MieGruneisen.steel_4340()
+    steel = mf.materials.JohnsonCook.low_strength_4340_steel(eos=eos)
+    law = mf.strength.JohnsonCookFlowStress(
+        yield_stress=steel.yield_stress, hardening_modulus=steel.hardening_modulus,
+        hardening_exponent=steel.hardening_exponent, strain_rate_coefficient=steel.strain_rate_coefficient,
+        thermal_exponent=steel.thermal_exponent, reference_strain_rate=steel.reference_strain_rate,
+        room_temperature=steel.room_temperature, melt_temperature=steel.melt_temperature)
+    solid = mf.materials.Solid(eos=eos, strength=law, shear_modulus=steel.shear_modulus,
+                               specific_heat=steel.specific_heat, room_temperature=steel.room_temperature)
+    assert mf.materials.compiled_loops(solid) is mf.materials.compiled_loops(steel)
+    assert material_from_table(material_table(solid)) == solid
+    states = [taylor.build(material=material, radial_particles=5).run(8e-6, progress=False) for material in (solid, steel)]
+    assert states[0].plastic_strain.max() > 0.1
+    np.testing.assert_array_equal(states[0].storage, states[1].storage)

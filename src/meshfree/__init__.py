@@ -33,6 +33,7 @@ from . import (
     scenes,
     setups,
     smoothers,
+    strength,
     timestepping,
     verification,
 )
@@ -67,6 +68,7 @@ __all__ = [
     "scenes",
     "setups",
     "smoothers",
+    "strength",
     "timestepping",
     "verification",
     "Simulation",

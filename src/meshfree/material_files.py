@@ -4,8 +4,10 @@ A material file has one ``[material]`` table. Its ``kind`` is the name under whi
 material is registered in the ``meshfree.materials`` entry-point group (``meshfree info``
 lists them); every other key is an argument of that class's constructor, in SI units. A
 nested ``[material.eos]`` table gives the equation of state the same way, with a ``kind``
-registered in ``meshfree.eos``, and an optional ``[material.failure]`` table a failure
-criterion registered in ``meshfree.failures`` (`meshfree.failure`). Plugin materials, EOS and
+registered in ``meshfree.eos``, an optional ``[material.failure]`` table a failure
+criterion registered in ``meshfree.failures`` (`meshfree.failure`), and for the composed
+``kind = "solid"`` a ``[material.strength]`` table a flow-stress law registered in
+``meshfree.flow_stresses`` (`meshfree.strength`). Plugin materials, EOS and
 failure criteria work unchanged.
 
 Example (the paper's 4340 steel)::
@@ -75,11 +77,12 @@ def component_from_table(kind: str, table: dict, where: str, nested: dict | None
 
 
 def material_from_table(table: dict, where: str = "[material]"):
-    """A material from the contents of a ``[material]`` table (with ``eos`` nested)."""
+    """A material from the contents of a ``[material]`` table (with ``eos``, ``failure`` and
+    ``strength`` nested)."""
     if not isinstance(table, dict):
         raise MaterialFileError(f"{where} must be a table, got {table!r}")
     nested = {}
-    for key, kind in (("eos", "eos"), ("failure", "failure")):
+    for key, kind in (("eos", "eos"), ("failure", "failure"), ("strength", "flow_stress")):
         if key in table:
             if not isinstance(table[key], dict):
                 raise MaterialFileError(f"{where}.{key} must be a table with a 'kind', got {table[key]!r}")
@@ -128,6 +131,8 @@ def material_table(material) -> dict:
             value = getattr(component, attribute.name)
             if attribute.name == "eos":
                 value = table(value, "eos")
+            elif attribute.name == "strength":
+                value = table(value, "flow_stress")
             elif attribute.name == "failure":
                 if value is None:
                     continue

@@ -26,8 +26,9 @@ from .eos import EOS, IdealGasEOS, LinearBulk
 from .failure import FAILED, Failure, fail
 from .particles import ParticleState
 from .specialise import defined_by, kernel_of, specialised
+from .strength import FlowStress, JohnsonCookFlowStress, LinearHardeningFlowStress, flow_stress_johnson_cook
 
-__all__ = ["Material", "Kinematics", "IdealGas", "J2Plasticity", "JohnsonCook", "VonMisesLinearHardening",
+__all__ = ["Material", "Kinematics", "IdealGas", "J2Plasticity", "JohnsonCook", "VonMisesLinearHardening", "Solid",
            "flow_stress_johnson_cook", "scratch_array", "compiled_loops", "slow_components"]
 
 _STRENGTH_TEMPLATE = "meshfree._strength_loops"
@@ -41,11 +42,10 @@ def compiled_loops(material) -> object | None:
         return None
     kernels = [("eos_state", eos_kernel)]
     if isinstance(material, J2Plasticity):
-        flow = kernel_of(type(material), "flow_stress_kernel", "flow_stress")
+        flow, floor = material.flow_kernels()
         if flow is None or defined_by(type(material), "return_map") is not J2Plasticity:
             return None
-        floor = getattr(type(material), "elastic_floor_kernel", None) or _no_elastic_floor
-        kernels += [("flow_stress", flow), ("elastic_floor", floor)]
+        kernels += [("flow_stress", flow), ("elastic_floor", floor or _no_elastic_floor)]
     else:
         kernels += [("flow_stress", _no_flow_stress), ("elastic_floor", _no_elastic_floor)]
     return specialised(_STRENGTH_TEMPLATE, tuple(kernels))
@@ -58,8 +58,11 @@ def slow_components(material) -> list[str]:
     if kernel_of(type(material.eos), "state_kernel", "pressure") is None:
         slow.append(f"{type(material.eos).__name__} (EOS) has no state_kernel")
     if isinstance(material, J2Plasticity):
-        if kernel_of(type(material), "flow_stress_kernel", "flow_stress") is None:
-            slow.append(f"{material.name} (material) has no flow_stress_kernel for its flow_stress")
+        if material.flow_kernels()[0] is None:
+            if isinstance(material, Solid):
+                slow.append(f"{material.strength.name} (flow stress) has no kernel for its flow_stress")
+            else:
+                slow.append(f"{material.name} (material) has no flow_stress_kernel for its flow_stress")
         elif defined_by(type(material), "return_map") is not J2Plasticity:
             slow.append(f"{material.name} (material) overrides return_map")
     return slow
@@ -278,6 +281,12 @@ class J2Plasticity(Material):
         """The floats `flow_stress_kernel` reads, in its order."""
         return ()
 
+    def flow_kernels(self):
+        """(flow stress kernel, elastic floor kernel or None) of this material, or (None, None)
+        where its numpy ``flow_stress`` is its law (`meshfree.specialise.kernel_of`)."""
+        kernel = kernel_of(type(self), "flow_stress_kernel", "flow_stress")
+        return kernel, (getattr(type(self), "elastic_floor_kernel", None) if kernel is not None else None)
+
     @property
     def reads(self):
         return frozenset({"density", *self.evolves})
@@ -454,29 +463,9 @@ class JohnsonCook(J2Plasticity):
         """sigma_Y (eq. 3.7), with the clamps of the class docstring."""
         return flow_stress_johnson_cook(self, plastic_strain, strain_rate, temperature)
 
-    @staticmethod
-    def flow_stress_kernel(plastic_strain, strain_rate, temperature, parameters):
-        """sigma_Y of one particle (eq. 3.7 with its clamps). The powers and the logarithm are
-        taken only where they differ from their value at the clamps (most particles of a run
-        are elastic, slow or cold)."""
-        A, B, n_exponent, C, reference_rate, m, room_temperature, melt_temperature = parameters
-        hardening = A + B * plastic_strain**n_exponent if plastic_strain > 0.0 else A
-        ratio = strain_rate / reference_rate
-        rate_factor = 1.0 + C * np.log(ratio) if ratio > 1.0 else 1.0
-        homologous = (temperature - room_temperature) / (melt_temperature - room_temperature)
-        homologous = min(max(homologous, 0.0), 1.0)
-        softening = 1.0 - homologous**m if homologous > 0.0 else 1.0
-        return hardening * rate_factor * softening
-
-    @staticmethod
-    def elastic_floor_kernel(temperature, parameters):
-        """A (1 - T*) where m >= 1 (each factor of eq. 3.7 is at least its clamp and
-        T*^m <= T*), else 0."""
-        A, B, n_exponent, C, reference_rate, m, room_temperature, melt_temperature = parameters
-        if m < 1.0:
-            return 0.0
-        homologous = min(max((temperature - room_temperature) / (melt_temperature - room_temperature), 0.0), 1.0)
-        return A * (1.0 - homologous)
+    # The law's own scalar functions (`meshfree.strength`): one Johnson-Cook kernel for both.
+    flow_stress_kernel = staticmethod(JohnsonCookFlowStress.kernel)
+    elastic_floor_kernel = staticmethod(JohnsonCookFlowStress.elastic_floor)
 
     @property
     def flow_stress_parameters(self):
@@ -497,29 +486,39 @@ class VonMisesLinearHardening(J2Plasticity):
     def flow_stress(self, plastic_strain, strain_rate, temperature) -> np.ndarray:
         return self.yield_stress + self.hardening_modulus * plastic_strain
 
-    @staticmethod
-    def flow_stress_kernel(plastic_strain, strain_rate, temperature, parameters):
-        yield_stress, hardening_modulus = parameters
-        return yield_stress + hardening_modulus * plastic_strain
-
-    @staticmethod
-    def elastic_floor_kernel(temperature, parameters):
-        """sigma_Y0 (H >= 0 and eps_p >= 0)."""
-        return parameters[0]
+    flow_stress_kernel = staticmethod(LinearHardeningFlowStress.kernel)
+    elastic_floor_kernel = staticmethod(LinearHardeningFlowStress.elastic_floor)
 
     @property
     def flow_stress_parameters(self):
         return (self.yield_stress, self.hardening_modulus)
 
 
-def flow_stress_johnson_cook(material, plastic_strain, strain_rate, temperature):
-    """(A + B eps_p**n)(1 + C ln(max(rate / rate_0, 1)))(1 - T*^m), T* clamped to [0, 1]."""
-    hardening = material.yield_stress + material.hardening_modulus * np.power(plastic_strain, material.hardening_exponent)
-    rate_factor = 1.0 + material.strain_rate_coefficient * np.log(np.maximum(strain_rate / material.reference_strain_rate, 1.0))
-    homologous = np.clip(
-        (temperature - material.room_temperature) / (material.melt_temperature - material.room_temperature), 0.0, 1.0
-    )
-    return hardening * rate_factor * (1.0 - homologous**material.thermal_exponent)
+@frozen(kw_only=True)
+class Solid(J2Plasticity):
+    """A J2 solid composed of an ``eos`` (any of the density alone with an energy potential)
+    and a ``strength`` (any `FlowStress`), with `J2Plasticity`'s ``shear_modulus``,
+    ``specific_heat``, ``room_temperature``, ``taylor_quinney`` and ``failure``. Its update is
+    `J2Plasticity`'s, compiled from the two components' kernels (`meshfree.specialise`)."""
+
+    strength: FlowStress = field(validator=validators.instance_of(FlowStress))
+
+    @property
+    def melt_temperature(self):
+        """The strength's melting temperature, where it has one (the Taylor scene checks the
+        rod's temperature against it; failure criteria read it)."""
+        return getattr(self.strength, "melt_temperature", None)
+
+    def flow_kernels(self):
+        kernel = kernel_of(type(self.strength), "kernel", "flow_stress")
+        return kernel, (type(self.strength).elastic_floor if kernel is not None else None)
+
+    @property
+    def flow_stress_parameters(self):
+        return self.strength.parameters
+
+    def flow_stress(self, plastic_strain, strain_rate, temperature):
+        return self.strength.flow_stress(plastic_strain, strain_rate, temperature)
 
 
 # ---------------------------------------------------------------------- compiled loops
