@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import filecmp
+import json
 import signal
 import subprocess
 import sys
@@ -183,3 +184,17 @@ def test_a_restart_skips_a_damaged_newest_checkpoint_says_so_and_still_ends_as_t
     assert f"skipping a corrupt checkpoint: {newest}" in result.stderr and reason in result.stderr
     assert f"continuing from {files[-2].name}" in result.stderr
     assert filecmp.cmp(output / "profile.csv", alone / "profile.csv", shallow=False)
+
+
+def test_a_restart_takes_the_options_the_checkpoint_records(tmp_path):
+    """``--restart OUTPUT`` with no scene option typed again continues the recorded scene
+    (here 200 particles, not the default 800) to a new end time."""
+    output = tmp_path / "run"
+    base = [sys.executable, "-m", "meshfree.cli", "noh", "--quiet"]
+    subprocess.run(base + ["--particles", "200", "--end-time", "0.02", "--checkpoint-every", "0.005", "--output",
+                           str(output)], check=True, capture_output=True)
+    result = subprocess.run(base + ["--restart", str(output), "--end-time", "0.03"], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "continuing from step-" in result.stderr
+    summary = json.loads((output / "summary.json").read_text())
+    assert summary["particles"] == 200 and summary["time"] == pytest.approx(0.03)

@@ -45,3 +45,59 @@ def test_plot_makes_the_standard_figures_of_finished_runs_as_png_and_pdf(tmp_pat
             assert pdf.read_bytes()[:5] == b"%PDF-" and pdf.stat().st_size > 5_000
     assert main(["plot", str(taylor_run), "--formats", "svg"]) == 0
     assert (taylor_run / "figures" / "histories.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_compile_fills_the_cache_and_a_run_announces_compilation_only_when_it_compiles(capsys):
+    """`meshfree compile` reports what it compiled (or that all was cached); the meter counts
+    a compilation numba makes, and nothing for a cached call."""
+    import numba
+
+    from meshfree.compilation import CompilationMeter
+
+    assert main(["compile"]) == 0
+    assert "the Taylor (both formulations) and Noh presets ready in" in capsys.readouterr().out
+
+    @numba.njit
+    def fresh(x):
+        return x + 1.0
+
+    announced = []
+
+    class Stream:
+        def write(self, text):
+            announced.append(text)
+
+        def flush(self):
+            pass
+
+    with CompilationMeter(announce="compiling ...", stream=Stream()) as meter:
+        fresh(1.0)
+        fresh(2.0)  # compiled once
+    assert meter.functions == 1 and meter.seconds > 0.0
+    assert "".join(announced).strip() == "compiling ..."
+    assert meter.report().startswith("compiled 1 function in ")
+
+
+def test_a_scene_override_that_names_no_table_exits_2(tmp_path, capsys):
+    import pytest
+
+    scene = tmp_path / "bar.toml"
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    text = (examples / "scenes" / "elastic_bar.toml").read_text()
+    scene.write_text(text.replace('material_file = "../materials/', f'material_file = "{examples}/materials/'))
+    with pytest.raises(SystemExit) as exit_status:
+        main(["run", str(scene), "--set", "boundaries.3.friction=0", "--quiet", "--output", str(tmp_path / "out")])
+    assert exit_status.value.code == 2
+    assert "boundaries.3.friction = 0: 'boundaries.3' must index one of the 1 tables" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_progress_bar_counts_to_the_stop_criterion(capsys):
+    from meshfree.problems import taylor
+
+    taylor.run(radial_particles=5, progress=True)
+    bar = capsys.readouterr().err.replace("\r", "\n").splitlines()
+    final = [line for line in bar if "meshfree:" in line][-1]
+    assert "100%" in final and "to the stop criterion, " in final and ", ," not in final
