@@ -9,8 +9,9 @@ remove). In an energy-consistent scheme it is the time-integration error alone. 
 something no term names, and a result that depends on it is suspect. Mass is conserved
 exactly by every formulation (each particle keeps its mass), so any relative change beyond
 ``MASS_ERROR_LIMIT`` (1e-12, round-off of the sum) is reported too. So is a component that
-runs on numpy because it gives no compiled kernel (`meshfree.materials.slow_components`): its
-results are right, its speed is not that of the built-in components.
+runs on numpy because it gives no compiled kernel (`meshfree.materials.slow_components`), or
+keeps a scene off the compiled gas step (`Workspace.slower_path`): its results are right, its
+speed is not that of the built-in components.
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ def accounts(simulation) -> dict:
     result["warnings"] = warnings_of(result) + [
         f"{text}: it runs on numpy, slower than a compiled component (docs/add-a-material.md)"
         for text in slow_components(simulation.material)]
+    slower = simulation.workspace.slower_path
+    if slower:
+        result["warnings"].append(f"{slower} (docs/architecture.md, \"Components compiled by contract\")")
     return result
 
 

@@ -142,6 +142,19 @@ def test_scenes_the_compiled_step_does_not_cover_take_the_generic_path(change, r
     assert reason in refusal
 
 
+def test_a_component_that_keeps_the_scene_off_the_compiled_step_is_named_in_the_summary():
+    """A viscosity without a pressure kernel runs the generic path, and says so; a scene the
+    compiled step does not fit for its own reasons (heat conduction) gives no such warning."""
+    from meshfree.accounts import accounts
+
+    slow = _scene(balance=mf.balance.BalanceLaws(artificial_viscosity=NumpyCompressionViscosity()))
+    (warning,) = [text for text in accounts(slow)["warnings"] if "compiled gas step" in text]
+    assert "NumpyCompressionViscosity gives no pressure_kernel" in warning
+    other = _scene(balance=mf.balance.BalanceLaws(heat_conduction=mf.dissipation.ArtificialHeatConduction()))
+    assert not [text for text in accounts(other)["warnings"] if "compiled gas step" in text]
+    assert not [text for text in accounts(_scene())["warnings"] if "compiled gas step" in text]
+
+
 def test_a_gas_on_a_users_eos_runs_the_compiled_step_as_the_generic_one():
     """The compiled step takes any material without strength; a user's EOS with a kernel runs
     in it (compiled, `meshfree.specialise`) and agrees with the generic path on its numpy

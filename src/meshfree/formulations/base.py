@@ -101,6 +101,9 @@ class Workspace(abc.ABC):
     #: The length a signal may cross in a step, per particle (the time step's), or None for
     #: the smoothing length.
     stable_length = None
+    #: Why this workspace runs a slower path than the scene could take, because of a
+    #: component without a compiled kernel (None: it does not); the summary warns of it.
+    slower_path = None
 
     @abc.abstractmethod
     def constrain_velocity(self, state, kick: float = 0.0) -> None: ...

@@ -58,11 +58,15 @@ class _Collocation(Formulation):
         return self.balance.evolves - ({"density"} if self.total else set())
 
     def workspace(self, state, *, geometry, basis, material, boundaries, smoother):
-        from .gas import GasWorkspace, compiled_gas_step_refusal
+        from .gas import GasWorkspace, compiled_gas_component_refusal, compiled_gas_step_refusal
 
-        if self.compiled and compiled_gas_step_refusal(self, state, geometry, material, smoother, boundaries) is None:
+        refusal = compiled_gas_step_refusal(self, state, geometry, material, smoother, boundaries) if self.compiled else ""
+        if refusal is None:
             return GasWorkspace(self, state, geometry, basis, material, boundaries, smoother)
-        return CollocationWorkspace(self, state, geometry, basis, material, boundaries, smoother)
+        workspace = CollocationWorkspace(self, state, geometry, basis, material, boundaries, smoother)
+        if self.compiled and refusal == compiled_gas_component_refusal(self.balance, smoother):
+            workspace.slower_path = f"the compiled gas step does not run: {refusal}"
+        return workspace
 
 
 @frozen(kw_only=True)

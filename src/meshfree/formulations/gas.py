@@ -40,7 +40,7 @@ from ..specialise import kernel_of, specialised
 from ..smoothers import ConservativeSmoothing
 from .collocation import CollocationWorkspace
 
-__all__ = ["GasWorkspace", "compiled_gas_step_refusal"]
+__all__ = ["GasWorkspace", "compiled_gas_step_refusal", "compiled_gas_component_refusal"]
 
 
 def _viscosity_kernel(viscosity):
@@ -67,12 +67,20 @@ def compiled_gas_step_refusal(formulation, state, geometry, material, smoother, 
         return f"{geometry.name} is not one-dimensional"
     if not balance.energy or balance.heat_conduction is not None:
         return "the energy balance is off or carries heat conduction"
-    viscosity = balance.artificial_viscosity
-    if viscosity is not None and (viscosity.pairwise or _viscosity_kernel(viscosity) is None):
-        return f"{viscosity.name} gives no pressure_kernel of the local compression (or sums over pairs)"
     for index, boundary in enumerate(boundaries):
         if "adjust_stress" in boundary.needs_hooks:
             return f"boundary {index} ({type(boundary).__name__}) needs adjust_stress, which the compiled step does not call"
+    return compiled_gas_component_refusal(balance, smoother)
+
+
+def compiled_gas_component_refusal(balance, smoother) -> str | None:
+    """Why a component keeps a scene that the compiled gas step fits off it (None: none
+    does): a viscosity without a pressure kernel, a smoother other than the velocity-only
+    `ConservativeSmoothing` (whose relaxation the step writes out). Such a scene runs on the
+    generic path, and its summary says so (`meshfree.accounts`)."""
+    viscosity = balance.artificial_viscosity
+    if viscosity is not None and (viscosity.pairwise or _viscosity_kernel(viscosity) is None):
+        return f"{viscosity.name} gives no pressure_kernel of the local compression (or sums over pairs)"
     if smoother is not None and (type(smoother) is not ConservativeSmoothing or smoother.fields != ("velocity",)):
         return f"{type(smoother).__name__} is not ConservativeSmoothing of the velocity alone"
     return None
