@@ -47,7 +47,7 @@ def test_each_example_scene_runs_and_its_paraview_series_reads_back(name, end_ti
     copies = mesh.points.shape[0] // final["mass"].size  # the rod is revolved
     assert mesh.points.shape[0] == copies * final["mass"].size and copies in (1, 24)
     for field in final.files:
-        if field not in ("time", "step", "dim", "position"):
+        if field not in ("time", "step", "last_dt", "dim", "position"):
             assert field in mesh.point_data or f"{field}_RZtheta" in mesh.point_data, field
     np.testing.assert_array_equal(mesh.point_data["density"][::copies], final["density"])
 

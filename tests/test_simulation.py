@@ -318,3 +318,31 @@ def test_blas_runs_on_one_thread_while_the_simulation_runs():
         simulation.run(1.0, max_steps=3, progress=False, callbacks=[lambda s: seen.append(blas_threads())])
         assert len(seen) == 3 and all(threads == [1] * len(before) for threads in seen)
         assert blas_threads() == before
+
+
+def test_one_integrator_drives_two_simulations_as_two_would():
+    """The integrator is a value object (its memory, the last step's length, is the state's):
+    one instance shared by two simulations, stepped in turn, gives each the answer it gets
+    alone, to the bit; and a scene names it by its registered kind."""
+    from meshfree.problems import noh
+    from meshfree.scenes import build_scene
+
+    shared = mf.integrators.CentralDifference()
+    alone = noh.build(particles=100)
+    first, second = (mf.Simulation(**{**_roles(noh.build(particles=100)), "integrator": shared}) for _ in range(2))
+    for _ in range(20):
+        for simulation in (first, second):
+            simulation.run(1.0, max_steps=1, progress=False)
+    alone.run(1.0, max_steps=20, progress=False)
+    for simulation in (first, second):
+        np.testing.assert_array_equal(simulation.state.storage, alone.state.storage)
+        assert simulation.state.last_dt == alone.state.last_dt
+    document = noh.preset_scene()
+    document["integrator"] = {"kind": "central_difference"}
+    assert build_scene(document).simulation.integrator == mf.integrators.CentralDifference()
+
+
+def _roles(simulation) -> dict:
+    return {"initial": dict(simulation.initial), "geometry": simulation.geometry, "basis": simulation.basis,
+            "material": simulation.material, "formulation": simulation.formulation,
+            "boundaries": simulation.boundaries, "smoother": simulation.smoother, "time_step": simulation.time_step}

@@ -20,24 +20,21 @@ import abc
 
 import numba
 import numpy as np
-from attrs import define, field
+from attrs import frozen
 
 __all__ = ["Integrator", "CentralDifference", "kinetic_energy"]
 
 
-@define(kw_only=True)
+@frozen(kw_only=True)
 class Integrator(abc.ABC):
-    """Advance a state in place. Subclasses implement ``_advance``; ``step`` keeps count."""
-
-    steps: int = field(default=0, init=False)
-    last_dt: float | None = field(default=None, init=False)
+    """Advance a state in place. Subclasses implement ``_advance``. An integrator is a value
+    object: what it must remember between steps (the last step's length) is part of the
+    state (``ParticleState.last_dt``), so that the last good state and a checkpoint carry it
+    and one integrator can drive any number of simulations."""
 
     @property
     def name(self) -> str:
         return type(self).__name__
-
-    def reset(self) -> None:
-        self.steps, self.last_dt = 0, None
 
     def step(self, state, system, dt: float) -> None:
         if not dt > 0.0:
@@ -45,16 +42,14 @@ class Integrator(abc.ABC):
         self._advance(state, system, dt)
         state.time += dt
         state.step += 1
-        self.steps += 1
-        self.last_dt = dt
+        state.last_dt = dt
 
-    def memory(self) -> dict:
+    def memory(self, state) -> dict:
         """The integrator's memory between steps, for a checkpoint."""
-        return {"steps": self.steps, "last_dt": self.last_dt}
+        return {"last_dt": state.last_dt}
 
-    def restore_memory(self, memory) -> None:
-        self.steps = int(memory["steps"])
-        self.last_dt = None if memory["last_dt"] is None else float(memory["last_dt"])
+    def restore_memory(self, state, memory) -> None:
+        state.last_dt = None if memory["last_dt"] is None else float(memory["last_dt"])
 
     def synchronised_velocity(self, state):
         """The velocity at the same time as the positions (for output and energy accounts)."""
@@ -68,7 +63,7 @@ class Integrator(abc.ABC):
     def _advance(self, state, system, dt: float) -> None: ...
 
 
-@define(kw_only=True)
+@frozen(kw_only=True)
 class CentralDifference(Integrator):
     """The central-difference (leapfrog) method with which the paper integrates eqs. 3.1-3.4
     in time (Batra & Zhang 2008, section 3).
@@ -84,7 +79,7 @@ class CentralDifference(Integrator):
     """
 
     def _advance(self, state, system, dt):
-        kick = 0.5 * dt if self.last_dt is None else 0.5 * (self.last_dt + dt)
+        kick = 0.5 * dt if state.last_dt is None else 0.5 * (state.last_dt + dt)
         _add_scaled(state.velocity, state.acceleration, kick)
         system.constrain_velocity(state, kick)
         _add_scaled(state.position, state.velocity, dt)
@@ -101,12 +96,12 @@ class CentralDifference(Integrator):
 
     def synchronised_velocity(self, state):
         # U^{n+1} = U^{n+1/2} + dt/2 a^{n+1}
-        if self.last_dt is None:
+        if state.last_dt is None:
             return state.velocity
-        return state.velocity + 0.5 * self.last_dt * state.acceleration
+        return state.velocity + 0.5 * state.last_dt * state.acceleration
 
     def kinetic_energy(self, state) -> float:
-        return kinetic_energy(state, 0.0 if self.last_dt is None else 0.5 * self.last_dt)
+        return kinetic_energy(state, 0.0 if state.last_dt is None else 0.5 * state.last_dt)
 
 
 def kinetic_energy(state, half_step: float = 0.0) -> float:

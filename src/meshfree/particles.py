@@ -85,6 +85,9 @@ class ParticleState:
     dim: int
     time: float = 0.0
     step: int = 0
+    #: The length of the last step taken (None before the first), which the central
+    #: difference's next kick and its synchronised velocity need.
+    last_dt: float | None = None
     #: One contiguous block that every field is a view of (when allocated here), so that a
     #: copy of the state or a check of every value is one pass over one array.
     storage: np.ndarray | None = None
@@ -105,7 +108,7 @@ class ParticleState:
         return cls(arrays=arrays, dim=dim, storage=storage, **clock)
 
     def __attrs_post_init__(self):
-        reserved = set(dir(type(self))) | {"arrays", "dim", "time", "step", "storage"}
+        reserved = set(dir(type(self))) | {"arrays", "dim", "time", "step", "last_dt", "storage"}
         self.__dict__.update({name: values for name, values in self.arrays.items() if name not in reserved})
 
     @property
@@ -147,8 +150,10 @@ class ParticleState:
     def copy(self) -> "ParticleState":
         if self.storage is not None:
             shapes = {name: values.shape for name, values in self.arrays.items()}
-            return ParticleState._on_storage(self.storage.copy(), shapes, self.dim, time=self.time, step=self.step)
-        return ParticleState(arrays={k: v.copy() for k, v in self.arrays.items()}, dim=self.dim, time=self.time, step=self.step)
+            return ParticleState._on_storage(self.storage.copy(), shapes, self.dim, time=self.time, step=self.step,
+                                             last_dt=self.last_dt)
+        return ParticleState(arrays={k: v.copy() for k, v in self.arrays.items()}, dim=self.dim, time=self.time,
+                             step=self.step, last_dt=self.last_dt)
 
     def copy_to(self, other: "ParticleState") -> None:
         """Overwrite ``other`` (a `copy` of this state) with this state, in place."""
@@ -157,18 +162,22 @@ class ParticleState:
         else:
             for name, values in self.arrays.items():
                 np.copyto(other.arrays[name], values)
-        other.time, other.step = self.time, self.step
+        other.time, other.step, other.last_dt = self.time, self.step, self.last_dt
 
     def save(self, path) -> Path:
-        """Write every field, the time and the step to a ``.npz`` file."""
+        """Write every field, the time, the step and the last step's length (NaN before the
+        first) to a ``.npz`` file."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, time=self.time, step=self.step, dim=self.dim, **self.arrays)
+        last = np.nan if self.last_dt is None else self.last_dt
+        np.savez(path, time=self.time, step=self.step, last_dt=last, dim=self.dim, **self.arrays)
         return path
 
     @classmethod
     def load(cls, path) -> "ParticleState":
         with np.load(path) as data:
-            meta = {"time", "step", "dim"}
+            meta = {"time", "step", "last_dt", "dim"}
             arrays = {k: data[k].copy() for k in data.files if k not in meta}
-            return cls(arrays=arrays, dim=int(data["dim"]), time=float(data["time"]), step=int(data["step"]))
+            last = float(data["last_dt"]) if "last_dt" in data.files and np.isfinite(data["last_dt"]) else None
+            return cls(arrays=arrays, dim=int(data["dim"]), time=float(data["time"]), step=int(data["step"]),
+                       last_dt=last)

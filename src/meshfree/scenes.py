@@ -16,6 +16,7 @@ Top-level keys and tables::
     [formulation]  kind = "variational_solid" ...
     [[boundaries]] kind = "symmetry_axis" ... (one table per boundary, in order)
     [smoother]   kind = "conservative_smoothing" ... (optional)
+    [integrator] kind = "central_difference" (optional; the default)
     [time_step]  number = 0.2 ... (kind = "courant", `CourantTimeStep`, the default; optional)
     [output]     vtk_every = 10e-6, vtk_revolve = false (optional)
     [stop]       plastic_work_settled = {window = 5e-6, tolerance = 1e-3},
@@ -67,8 +68,8 @@ from .particles import FIELD_KINDS
 
 __all__ = ["SceneError", "Scene", "load_scene", "build_scene", "apply_overrides", "parse_override"]
 
-TOP_LEVEL = {"end_time", "geometry", "body", "basis", "formulation", "boundaries", "smoother", "time_step", "output",
-             "stop"}
+TOP_LEVEL = {"end_time", "geometry", "body", "basis", "formulation", "boundaries", "smoother", "integrator",
+             "time_step", "output", "stop"}
 BODY_KEYS = {"lower", "upper", "spacing", "particles", "smoothing_ratio", "particle_file", "smoothing_length",
              "material", "material_file", "density", "velocity", "radial_velocity", "jitter", "seed"}
 OUTPUT_KEYS = {"vtk_every", "vtk_revolve"}
@@ -250,11 +251,12 @@ class _Builder:
         boundaries = [self.component("boundary", table, f"boundaries[{k}]") for k, table in enumerate(boundaries)]
         smoother = self.component("smoother", document["smoother"], "smoother") if "smoother" in document else None
         extra = {}
-        if "time_step" in document:
-            table = document["time_step"]
-            if isinstance(table, dict) and "kind" not in table:
-                table = {"kind": "courant", **table}  # the one rule meshfree ships
-            extra["time_step"] = self.component("time_step", table, "time_step")
+        for key, default in (("time_step", "courant"), ("integrator", "central_difference")):
+            if key in document:
+                table = document[key]
+                if isinstance(table, dict) and "kind" not in table:
+                    table = {"kind": default, **table}  # the one meshfree ships
+                extra[key] = self.component(key, table, key)
         output = document.get("output", {})
         for key in output:
             if key not in OUTPUT_KEYS:

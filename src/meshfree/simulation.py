@@ -243,7 +243,7 @@ class Simulation:
         the state) the state is copied into it in the same pass as the finiteness check."""
         if spare is not None and state.storage is not None and spare.storage is not None:
             finite = _copy_checking_finite(state.storage, spare.storage)
-            spare.time, spare.step = state.time, state.step
+            spare.time, spare.step, spare.last_dt = state.time, state.step, state.last_dt
         else:
             finite = _all_finite(_flat_views(state) if flat is None else flat)
             if spare is not None:
@@ -406,7 +406,7 @@ class Simulation:
     def _memory(self, callbacks, stop_when) -> dict:
         observers = list(callbacks) + ([stop_when] if stop_when is not None else [])
         return {
-            "integrator": self.integrator.memory(),
+            "integrator": self.integrator.memory(self.state),
             "first_dt": self._first_dt,
             "workspace": self.workspace.memory(),
             "observers": [{"type": type(observer).__qualname__,
@@ -447,7 +447,7 @@ class Simulation:
         for name, values in checkpoint.fields.items():
             state.arrays[name][...] = values
         state.time, state.step = checkpoint.time, checkpoint.step
-        self.integrator.restore_memory(memory["integrator"])
+        self.integrator.restore_memory(state, memory["integrator"])
         self._first_dt = memory["first_dt"]
         self.workspace.restore_memory(state, memory["workspace"])
         for observer, entry in zip(observers, memory["observers"]):

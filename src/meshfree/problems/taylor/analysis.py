@@ -423,7 +423,7 @@ class AnvilImpulse:
         return float(np.dot(state.mass, acceleration[:, 1]))
 
     def __call__(self, simulation):
-        dt = simulation.integrator.last_dt
+        dt = simulation.state.last_dt
         # This step's kick applied the force of the previous step's end.
         kick = 0.5 * dt if self.dt is None else 0.5 * (self.dt + dt)
         resets = self._reset_impulse(simulation)
