@@ -72,6 +72,10 @@ def test_a_rotated_plane_gives_the_rotated_answer(angle):
         assert turned.energy_account()[name] == pytest.approx(value, rel=1e-8, abs=1e-12), name
 
 
+def _momentum_along_the_plane(simulation) -> float:
+    return float(np.dot(simulation.state.mass, simulation.state.velocity[:, 0]))
+
+
 def test_friction_brakes_a_sliding_block_and_its_heat_closes_the_account():
     """A block striking the plane obliquely (40 m/s along it, 50 m/s into it): with
     friction it leaves slower along the plane than without, by the impulse the contact
@@ -79,14 +83,13 @@ def test_friction_brakes_a_sliding_block_and_its_heat_closes_the_account():
     smooth, _ = _block(Contact(surface=_plane(0.0)), velocity=(40.0, -50.0), steps=200)
     rough, _ = _block(Contact(surface=_plane(0.0), tangential=Coulomb(coefficient=0.3)), velocity=(40.0, -50.0),
                       steps=200)
-    momentum = lambda simulation: float(np.dot(simulation.state.mass, simulation.state.velocity[:, 0]))  # noqa: E731
-    assert momentum(smooth) == pytest.approx(float(np.dot(smooth.state.mass, np.full(smooth.state.mass.size, 40.0))),
-                                             rel=1e-12)  # no friction: nothing changes it along the plane
-    assert momentum(rough) < 0.99 * momentum(smooth)
+    along_smooth, along_rough = _momentum_along_the_plane(smooth), _momentum_along_the_plane(rough)
+    assert along_smooth == pytest.approx(40.0 * smooth.state.mass.sum(), rel=1e-12)  # nothing changes it there
+    assert along_rough < 0.99 * along_smooth
     heat = rough.energy_account()["friction_heat"]
     assert heat > 1e-3 * rough.initial_totals["energy"]
     assert abs(rough.energy_account()["error"]) < 5e-3
-    assert rough.workspace.constraint_impulse[0] == pytest.approx(momentum(rough) - momentum(smooth), rel=1e-6)
+    assert rough.workspace.constraint_impulse[0] == pytest.approx(along_rough - along_smooth, rel=1e-6)
 
 
 def test_a_contact_that_cannot_be_applied_is_refused_by_name():
