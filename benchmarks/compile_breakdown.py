@@ -3,7 +3,7 @@
 A fresh interpreter with empty numba and meshfree caches (``NUMBA_CACHE_DIR`` and
 ``MESHFREE_CACHE_DIR`` pointed at a new temporary directory: a newcomer's first run) runs a
 short Taylor impact (`meshfree.problems.taylor.run`, 5 radial particles, 1 us), listening
-to numba's ``numba:compile`` events (`meshfree.compilation`); prints the wall time, the
+to numba's compilations (`meshfree.compilation.CompilationMeter`); prints the wall time, the
 compilation time and the slowest functions to compile, outermost compilations only.
 
     python benchmarks/compile_breakdown.py [--top 15]
@@ -19,30 +19,13 @@ import tempfile
 
 SNIPPET = """
 import json, time
-from numba.core import event
+from meshfree.compilation import CompilationMeter
 
-rows = []
-
-
-class Recorder(event.Listener):
-    depth = 0
-
-    def on_start(self, happened):
-        if self.depth == 0:
-            self.started, self.name = time.perf_counter(), str(happened.data.get("dispatcher"))
-        self.depth += 1
-
-    def on_end(self, happened):
-        self.depth -= 1
-        if self.depth == 0:
-            rows.append((time.perf_counter() - self.started, self.name))
-
-
-event.register("numba:compile", Recorder())
 start = time.perf_counter()
-from meshfree.problems import taylor
-taylor.run(radial_particles=5, end_time=1e-6, progress=False)
-print(json.dumps({"wall": time.perf_counter() - start, "rows": sorted(rows, reverse=True)}))
+with CompilationMeter() as meter:
+    from meshfree.problems import taylor
+    taylor.run(radial_particles=5, end_time=1e-6, progress=False)
+print(json.dumps({"wall": time.perf_counter() - start, "rows": sorted(meter.compiled, reverse=True)}))
 """
 
 
@@ -62,7 +45,7 @@ def main() -> None:
     print(f"first run: {result['wall']:.1f} s, of which {sum(seconds for seconds, _ in rows):.1f} s compiling "
           f"{len(rows)} functions\n\n| seconds | function |\n| --- | --- |")
     for seconds, name in rows[: arguments.top]:
-        print(f"| {seconds:.1f} | `{name.split('function ')[-1].split(' at ')[0]}` |")
+        print(f"| {seconds:.1f} | `{name}` |")
 
 
 if __name__ == "__main__":

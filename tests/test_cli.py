@@ -74,6 +74,7 @@ def test_compile_fills_the_cache_and_a_run_announces_compilation_only_when_it_co
         fresh(1.0)
         fresh(2.0)  # compiled once
     assert meter.functions == 1 and meter.seconds > 0.0
+    assert [name for _, name in meter.compiled] == [fresh.py_func.__qualname__]
     assert "".join(announced).strip() == "compiling ..."
     assert meter.report().startswith("compiled 1 function in ")
 

@@ -278,7 +278,7 @@ def _stretch_or_none(text):
     return value
 
 
-def _TAYLOR_SCENE_KEYS(arguments) -> dict:
+def _taylor_scene_keys(arguments) -> dict:
     """The options of `meshfree taylor` that set a value of its preset's scene: option ->
     (dotted key, value given)."""
     return {"--hourglass": ("formulation.hourglass", arguments.hourglass),
@@ -331,7 +331,7 @@ def _taylor_scene(arguments) -> dict:
     # An option sets one value of the preset's scene; a formulation whose scene has no such
     # value would ignore it.
     preset = taylor.preset_scene(arguments.formulation)
-    for option, (key, value) in _TAYLOR_SCENE_KEYS(arguments).items():
+    for option, (key, value) in _taylor_scene_keys(arguments).items():
         if value is not None and not _has_key(preset, key):
             owners = [name for name in taylor.FORMULATIONS if _has_key(taylor.preset_scene(name), key)]
             raise ConfigurationError(f"{option} {value!r} applies to --formulation {' or '.join(owners)} only; this "

@@ -20,12 +20,14 @@ __all__ = ["CompilationMeter"]
 
 class CompilationMeter(event.Listener):
     """Use as a context manager: ``functions`` and ``seconds`` of the outermost compilations
-    inside it (a compiled function that compiles its callees counts once)."""
+    inside it (a compiled function that compiles its callees counts once), and ``compiled``,
+    (seconds, function name) of each."""
 
     def __init__(self, announce: str | None = None, stream=None):
         super().__init__()
         self.functions = 0
         self.seconds = 0.0
+        self.compiled: list[tuple[float, str]] = []
         self._depth = 0
         self._started = 0.0
         self._announce = announce
@@ -34,6 +36,7 @@ class CompilationMeter(event.Listener):
     def on_start(self, event_):
         if self._depth == 0:
             self._started = time.perf_counter()
+            self._name = getattr(getattr(event_.data.get("dispatcher"), "py_func", None), "__qualname__", "?")
             if self._announce and self.functions == 0:
                 print(self._announce, file=self._stream, flush=True)
         self._depth += 1
@@ -41,8 +44,10 @@ class CompilationMeter(event.Listener):
     def on_end(self, event_):
         self._depth -= 1
         if self._depth == 0:
-            self.seconds += time.perf_counter() - self._started
+            seconds = time.perf_counter() - self._started
+            self.seconds += seconds
             self.functions += 1
+            self.compiled.append((seconds, self._name))
 
     def __enter__(self):
         event.register("numba:compile", self)
