@@ -15,7 +15,7 @@ from attrs import field, frozen, validators
 
 from .components import Component, boolean
 
-__all__ = ["BOUNDARY_HOOKS", "Boundary", "MirrorPlane", "SymmetryAxis", "TractionFree", "RigidAnvil", "PenaltyAnvil", "UniaxialStrain",
+__all__ = ["BOUNDARY_HOOKS", "Boundary", "MirrorPlane", "SymmetryAxis", "SymmetryPlane", "TractionFree", "RigidAnvil", "PenaltyAnvil", "UniaxialStrain",
            "surface_normals"]
 
 
@@ -204,6 +204,56 @@ def _plane_axis(instance, attribute, value):
 def _finite(instance, attribute, value):
     if not np.isfinite(value):
         raise ValueError(f"{type(instance).__name__}.{attribute.name} must be a finite coordinate [m], got {value!r}")
+
+
+@frozen(kw_only=True)
+class SymmetryPlane(Boundary):
+    """A plane of mirror symmetry ``x_axis = position`` of a planar body, e.g. the planes
+    X = 0 and Y = 0 of a quarter of a rod in 3-D: the particles within one support of it are
+    mirrored across it (`meshfree.formulations.reference`; scalars even, the velocity along
+    ``axis`` odd), so that the modelled part moves as the whole body would, and the velocity
+    along ``axis`` of the particles on the plane is zero. The particles on it are those
+    within 1e-6 h of it; a lattice that puts them there gives them the half cells of the
+    plane (`meshfree.geometry.tributary_widths`), so that the masses and energies are those of
+    the modelled part. No image is made for a particle on the plane (it is its own)."""
+
+    axis: int = field(validator=_plane_axis)
+    position: float = field(default=0.0, converter=float, validator=_finite)
+
+    @property
+    def needs_hooks(self):
+        return frozenset({"initialise", "constrain_velocity", "after_step", "mirror_plane"})
+
+    @property
+    def reads(self):
+        return frozenset({"position", "velocity", "smoothing_length"})
+
+    @property
+    def writes(self):
+        return frozenset({"velocity"})
+
+    def check_geometry(self, geometry) -> str | None:
+        if geometry.radial_axis is not None:
+            return (f"{self!r} is a plane of planar geometry; {geometry.name} geometry has its symmetry axis "
+                    f"(symmetry_axis) instead")
+        if self.axis >= geometry.dim:
+            return f"{self!r}: axis {self.axis} is not a coordinate of {geometry.dim}-D {geometry.name} geometry"
+        return None
+
+    def _on_plane(self, state) -> np.ndarray:
+        return np.abs(state.position[:, self.axis] - self.position) < 1e-6 * state.smoothing_length
+
+    def initialise(self, state, on_axis) -> None:
+        """Nothing to set: the velocity condition is applied from the first kick."""
+
+    def constrain_velocity(self, state, on_axis):
+        _zero_where(state.velocity, self._on_plane(state), self.axis)
+
+    def after_step(self, state, on_axis):
+        self.constrain_velocity(state, on_axis)
+
+    def mirror_plane(self, state, geometry, on_axis):
+        return MirrorPlane(axis=self.axis, position=self.position, on_plane=self._on_plane(state))
 
 
 @frozen(kw_only=True)

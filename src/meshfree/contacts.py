@@ -14,6 +14,13 @@ that would not apply it refuses it by name (`meshfree.formulations.Formulation.h
 The plane may have any orientation in a planar geometry; in an axisymmetric one a plane is
 normal to the axis of symmetry (any other "plane" of (R, Z) would be a cone), and `Contact`
 says so before the first step.
+
+``BodyContact(normal=Hertz(modulus=...))`` is the contact between bodies (`meshfree.bodies`):
+a repulsion between every two particles of different bodies closer than the sum of their
+contact radii, along the line of their centres, as LAMMPS SMD's pair style ``smd/hertz``
+(Ganzenmueller 2015, Comput. Methods Appl. Mech. Engrg. 286:87) treats them: equal and
+opposite, so that it conserves linear and angular momentum exactly, with a potential energy
+(the ``body contact`` line of the energy account).
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ from attrs import field, frozen, validators
 
 from .boundaries import Boundary
 
-__all__ = ["Plane", "Penalty", "Coulomb", "Contact"]
+__all__ = ["Plane", "Penalty", "Coulomb", "Contact", "Hertz", "BodyContact"]
 
 
 def _unit(value) -> tuple[float, ...]:
@@ -153,6 +160,106 @@ class Contact(Boundary):
         return terms
 
 
+@frozen(kw_only=True)
+class Hertz:
+    """The Hertz law of two elastic spheres of radii r_i, r_j pressed together by an overlap
+    ``delta = r_i + r_j - |x_i - x_j| > 0`` (Johnson 1985, Contact Mechanics, eqs. 4.22-4.23):
+
+        f = 4/3 E* sqrt(R*) delta^(3/2),    U = 8/15 E* sqrt(R*) delta^(5/2),    R* = r_i r_j / (r_i + r_j)
+
+    with ``modulus`` the contact modulus E* [Pa] (for two bodies of one material E / (2 (1 -
+    nu^2)): about 115 GPa for steel). In d < 3 dimensions a particle's mass and force are per
+    unit depth (2-D) or area (1-D), and both laws are divided by R*^(3 - d): a penalty of the
+    same form and the same stiffness per unit of contact area (not the line contact of
+    cylinders)."""
+
+    modulus: float = field(converter=float, validator=[validators.gt(0.0)])
+
+
+@frozen(kw_only=True)
+class BodyContact(Boundary):
+    """Contact between the particles of different bodies (module docstring): each particle is
+    a sphere of radius ``radius_ratio`` times its spacing ``(m / rho)**(1/d)`` at time 0
+    (``contact_radius``), so that two lattices of one spacing set face to face one spacing
+    apart just touch; the ``normal`` law's force acts where two spheres of different bodies
+    overlap. Frictionless. Planar geometry (a ring of an axisymmetric body is not a sphere)."""
+
+    normal: Hertz = field(validator=validators.instance_of(Hertz))
+    radius_ratio: float = field(default=0.5, converter=float, validator=[validators.gt(0.0), validators.le(1.0)])
+
+    provides = frozenset({"contact_radius"})
+
+    @property
+    def reads(self):
+        return frozenset({"position", "mass", "density", "body", "contact_radius"})
+
+    @property
+    def writes(self):
+        return frozenset({"contact_radius"})
+
+    @property
+    def needs_hooks(self):
+        return frozenset({"initialise", "add_acceleration", "energy_terms"})
+
+    def check_geometry(self, geometry) -> str | None:
+        if geometry.radial_axis is not None:
+            return f"it is a contact of spheres, for planar geometry; {geometry.name} particles are rings or shells"
+        return None
+
+    def initialise(self, state, on_axis):
+        state.contact_radius[...] = self.radius_ratio * (state.mass / state.density) ** (1.0 / state.dim)
+
+    def _pairs(self, state):
+        from .neighbors import find_neighbors
+
+        return find_neighbors(state.position, 2.0 * float(state.contact_radius.max()) * (1.0 + 1e-12))
+
+    def add_acceleration(self, state, acceleration):
+        pairs = self._pairs(state)
+        _hertz(state.position, state.body, state.contact_radius, state.mass, pairs.offsets, pairs.indices,
+               self.normal.modulus, acceleration)
+
+    def energy_terms(self, state):
+        pairs = self._pairs(state)
+        return {"body contact": _hertz(state.position, state.body, state.contact_radius, state.mass, pairs.offsets,
+                                       pairs.indices, self.normal.modulus, _NO_ACCELERATION)}
+
+
+@numba.njit(cache=True)
+def _hertz(position, body, radius, mass, offsets, indices, modulus, acceleration):
+    """The Hertz law (`Hertz`) over every overlapping pair of particles of different bodies,
+    each pair once (i < j): f / m added to both along the line of centres where
+    ``acceleration`` has rows (none: the energy alone). Returns the potential energy [J]."""
+    dim = position.shape[1]
+    forces = acceleration.shape[0] == mass.size
+    total = 0.0
+    for i in range(mass.size):
+        for p in range(offsets[i], offsets[i + 1]):
+            j = indices[p]
+            if j <= i or body[j] == body[i]:
+                continue
+            distance2 = 0.0
+            for a in range(dim):
+                d = position[i, a] - position[j, a]
+                distance2 += d * d
+            reach = radius[i] + radius[j]
+            if distance2 >= reach * reach or distance2 == 0.0:
+                continue
+            distance = np.sqrt(distance2)
+            overlap = reach - distance
+            effective = radius[i] * radius[j] / reach
+            scale = modulus * np.sqrt(effective) * np.sqrt(overlap) / effective ** (3 - dim)
+            total += 8.0 / 15.0 * scale * overlap * overlap
+            if forces:
+                force = 4.0 / 3.0 * scale * overlap
+                for a in range(dim):
+                    direction = (position[i, a] - position[j, a]) / distance
+                    acceleration[i, a] += force * direction / mass[i]
+                    acceleration[j, a] -= force * direction / mass[j]
+    return total
+
+
+_NO_ACCELERATION = np.empty((0, 1))
 _NO_REACTION = np.empty(0)
 
 

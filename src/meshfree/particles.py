@@ -49,6 +49,8 @@ FIELD_KINDS: dict[str, str | int] = {
     "viscous_heat": "scalar",  # heat deposited by the bulk viscosity, per unit mass [J/kg]
     "damage": "scalar",  # damage of a material with a failure criterion, failed at 1 [-]
     "failure_energy": "scalar",  # energy released by the particle's failure, per unit mass [J/kg]
+    "contact_radius": "scalar",  # radius of a particle's sphere in a contact between bodies [m]
+    "body": "scalar",  # the index (0, 1, ...) of the body the particle belongs to (`meshfree.bodies`)
 }
 
 

@@ -32,6 +32,16 @@ and ``volume`` (n,) [m^d, rings in axisymmetric geometry], and optionally
 ``smoothing_length`` (n,). Its keys:
 
 - ``lower``, ``upper``, and ``spacing`` or ``particles``; or ``particle_file``;
+- ``cylinder = {axis = 2, radius = R, centre = [0, 0]}`` (3-D): only the lattice's
+  particles within ``radius`` of the line along ``axis`` through ``centre`` (the other two
+  coordinates, default the origin), e.g. a rod, or the quarter of one in the box
+  ``[0, 0, 0]``-``[R, R, L]`` with `SymmetryPlane` boundaries at X = 0 and Y = 0. Each keeps
+  its box cell, so the mass differs from the cylinder's by the staircase of cells at the rim,
+  O(spacing / radius) (docs/taylor-3d.md gives it for the 3-D rod);
+- ``rotation = {axis = 1, degrees = 10.0, about = [x, y, z]}``: the lattice turned rigidly by
+  ``degrees`` about the line along ``axis`` through ``about`` (3-D; in 2-D about the point
+  ``about``, with no ``axis``), after the cut and the jitter, e.g. a rod tilted against the
+  anvil for an oblique impact (``examples/scenes/oblique_impact_3d.toml``);
 - ``smoothing_ratio``: h / spacing (first coordinate's spacing) of a lattice, or
   ``smoothing_length`` [m] of a particle file without one;
 - ``material``: a material table (as in a material file), or ``material_file``: the path of
@@ -68,9 +78,10 @@ from .particles import FIELD_KINDS
 
 __all__ = ["SceneError", "Scene", "load_scene", "build_scene", "apply_overrides", "parse_override"]
 
-TOP_LEVEL = {"end_time", "geometry", "body", "basis", "formulation", "boundaries", "smoother", "integrator",
+TOP_LEVEL = {"end_time", "geometry", "body", "bodies", "basis", "formulation", "boundaries", "smoother", "integrator",
              "time_step", "output", "stop"}
-BODY_KEYS = {"lower", "upper", "spacing", "particles", "smoothing_ratio", "particle_file", "smoothing_length",
+BODY_KEYS = {"lower", "upper", "spacing", "particles", "smoothing_ratio", "particle_file", "smoothing_length", "cylinder",
+             "rotation",
              "material", "material_file", "density", "velocity", "radial_velocity", "jitter", "seed"}
 OUTPUT_KEYS = {"vtk_every", "vtk_revolve"}
 #: The stop criteria a scene's [stop] table can combine (all must hold), by key.
@@ -219,6 +230,9 @@ def apply_overrides(document: dict, overrides, *, where: str = "scene") -> dict:
 
 
 class _Builder:
+    #: The table a body's mistakes are reported in: [body], or [[bodies]] number k.
+    body_table = "body"
+
     def __init__(self, path: Path, lines: _Lines, own_messages: bool = False):
         self.path, self.lines, self.own_messages = path, lines, own_messages
 
@@ -235,14 +249,21 @@ class _Builder:
         for key in document:
             if key not in TOP_LEVEL:
                 self.fail("", key, f"is not a scene key; allowed: {', '.join(sorted(TOP_LEVEL))}")
-        for key in ("geometry", "body", "basis", "formulation"):
+        for key in ("geometry", "basis", "formulation"):
             if key not in document:
                 self.fail("", None, f"needs a [{key}] table")
+        if ("body" in document) == ("bodies" in document):
+            self.fail("", None, "needs either a [body] table or one [[bodies]] table per body (not both)")
         end_time = document.get("end_time")
         if end_time is not None and not (isinstance(end_time, (int, float)) and np.isfinite(end_time) and end_time > 0):
             self.fail("", "end_time", f"must be a positive time in seconds, got {end_time!r}")
         geometry = self.component("geometry", document["geometry"], "geometry")
-        material, initial = self.body(document["body"], geometry)
+        if "body" in document:
+            material, initial = self.body(document["body"], geometry)
+            bodies = ()
+        else:
+            bodies = self.bodies(document["bodies"], geometry)
+            material = initial = None
         basis = self.component("basis", document["basis"], "basis")
         formulation = self.component("formulation", document["formulation"], "formulation")
         boundaries = document.get("boundaries", [])
@@ -266,7 +287,7 @@ class _Builder:
             self.fail("output", "vtk_every", f"must be a positive time in seconds, got {vtk_every!r}")
         stop = self.stop(document.get("stop"))
         try:
-            simulation = Simulation(initial=initial, geometry=geometry, basis=basis, material=material,
+            simulation = Simulation(initial=initial, bodies=bodies, geometry=geometry, basis=basis, material=material,
                                     formulation=formulation, boundaries=boundaries, smoother=smoother,
                                     failure_directory=failure_directory, **extra)
         except ConfigurationError as error:
@@ -298,12 +319,31 @@ class _Builder:
             arguments[key] = value
         return lambda: AllOf(*(classes[key](**value) for key, value in arguments.items()))
 
+    def bodies(self, tables, geometry) -> tuple:
+        """The `meshfree.bodies.Body` of each [[bodies]] table: a body table with a ``name``."""
+        from .bodies import Body
+
+        if not isinstance(tables, list) or not tables:
+            self.fail("", "bodies", "is a list of body tables: write each as [[bodies]] with a name")
+        bodies = []
+        for index, table in enumerate(tables):
+            self.body_table = f"bodies[{index}]"
+            if not isinstance(table, dict):
+                self.fail("", "bodies", "is a list of body tables: write each as [[bodies]] with a name")
+            name = table.get("name")
+            if not (isinstance(name, str) and name):
+                self.fail(self.body_table, "name", f"must name the body (a non-empty string), got {name!r}")
+            material, initial = self.body({key: value for key, value in table.items() if key != "name"}, geometry)
+            bodies.append(Body(name=name, material=material, initial=initial))
+        self.body_table = "body"
+        return tuple(bodies)
+
     def body(self, table, geometry):
         if not isinstance(table, dict):
-            self.fail("", "body", "must be a table")
+            self.fail("", self.body_table, "must be a table")
         for key in table:
             if key not in BODY_KEYS and key not in FIELD_KINDS:
-                self.fail("body", key, f"is not a body key; allowed: {', '.join(sorted(BODY_KEYS))} and uniform "
+                self.fail(self.body_table, key, f"is not a body key; allowed: {', '.join(sorted(BODY_KEYS))} and uniform "
                                        f"initial values of state fields ({', '.join(sorted(FIELD_KINDS))})")
         dim = geometry.dim
         if "particle_file" in table:
@@ -313,15 +353,15 @@ class _Builder:
         material = self.material(table)
         density = table.get("density", getattr(getattr(material, "eos", None), "reference_density", None))
         if not (isinstance(density, (int, float)) and density > 0):
-            self.fail("body", "density", f"must be a positive density in kg/m^3 (the EOS gives none), got {density!r}")
+            self.fail(self.body_table, "density", f"must be a positive density in kg/m^3 (the EOS gives none), got {density!r}")
         n = points.shape[0]
         initial = {"position": points, "mass": density * volumes, "density": np.full(n, float(density)),
                    "smoothing_length": smoothing_length, **material.internal_fields}
         if "velocity" in table and "radial_velocity" in table:
-            self.fail("body", "radial_velocity", "and velocity both set the velocity; give one")
+            self.fail(self.body_table, "radial_velocity", "and velocity both set the velocity; give one")
         if "radial_velocity" in table:
             if geometry.radial_axis is None:
-                self.fail("body", "radial_velocity", f"needs a radial axis; {geometry.name} geometry has none")
+                self.fail(self.body_table, "radial_velocity", f"needs a radial axis; {geometry.name} geometry has none")
             velocity = np.zeros((n, dim))
             axis = geometry.radial_axis
             velocity[:, axis] = np.where(points[:, axis] > 0.0, float(table["radial_velocity"]), 0.0)
@@ -331,7 +371,7 @@ class _Builder:
         for key, value in table.items():
             if key in FIELD_KINDS and key not in ("velocity", "density", "smoothing_length"):
                 if not isinstance(value, (int, float)):
-                    self.fail("body", key, f"is a uniform initial value (a number), got {value!r}")
+                    self.fail(self.body_table, key, f"is a uniform initial value (a number), got {value!r}")
                 initial[key] = float(value)
         return material, initial
 
@@ -339,73 +379,131 @@ class _Builder:
         """Points, tributary volumes and smoothing length of a lattice body."""
         dim = geometry.dim
         if "smoothing_length" in table:
-            self.fail("body", "smoothing_length", "belongs to a particle_file body; a lattice takes smoothing_ratio")
+            self.fail(self.body_table, "smoothing_length", "belongs to a particle_file body; a lattice takes smoothing_ratio")
         lower, upper = self.vector(table, "lower", dim), self.vector(table, "upper", dim)
         if not np.all(upper > lower):
-            self.fail("body", "upper", f"must exceed lower along every coordinate; got lower {lower.tolist()}, "
+            self.fail(self.body_table, "upper", f"must exceed lower along every coordinate; got lower {lower.tolist()}, "
                                        f"upper {upper.tolist()}")
         if ("spacing" in table) == ("particles" in table):
-            self.fail("body", None, "needs exactly one of spacing (m) and particles (along the first coordinate)")
+            self.fail(self.body_table, None, "needs exactly one of spacing (m) and particles (along the first coordinate)")
         if "particles" in table:
             count = table["particles"]
             if not (isinstance(count, int) and count >= 3):
-                self.fail("body", "particles", f"must be an integer of at least 3, got {count!r}")
+                self.fail(self.body_table, "particles", f"must be an integer of at least 3, got {count!r}")
             spacing = (upper[0] - lower[0]) / (count - 1)
         else:
             spacing = table["spacing"]
             if not (isinstance(spacing, (int, float)) and spacing > 0):
-                self.fail("body", "spacing", f"must be a positive length in metres, got {spacing!r}")
+                self.fail(self.body_table, "spacing", f"must be a positive length in metres, got {spacing!r}")
         axes = [np.linspace(lo, hi, int(round((hi - lo) / spacing)) + 1) for lo, hi in zip(lower, upper)]
         if any(axis.size < 2 for axis in axes):
-            self.fail("body", "spacing", f"{spacing!r} m leaves fewer than two particles along a coordinate")
+            self.fail(self.body_table, "spacing", f"{spacing!r} m leaves fewer than two particles along a coordinate")
         points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
         spacings = tuple(axis[1] - axis[0] for axis in axes)
         volumes = geometry.lattice_volumes(points, spacings if dim > 1 else spacings[0], lower, upper)
         ratio = table.get("smoothing_ratio", 1.5)
         if not (isinstance(ratio, (int, float)) and ratio > 0):
-            self.fail("body", "smoothing_ratio", f"must be a positive h / spacing, got {ratio!r}")
+            self.fail(self.body_table, "smoothing_ratio", f"must be a positive h / spacing, got {ratio!r}")
+        if "cylinder" in table:
+            inside = self.cylinder(table["cylinder"], points, geometry)
+            points, volumes = points[inside], volumes[inside]
         jitter, seed = table.get("jitter", 0.0), table.get("seed", 0)
         if not (isinstance(jitter, (int, float)) and 0.0 <= jitter < 0.5):
-            self.fail("body", "jitter", f"must be a fraction of the spacing in [0, 0.5), got {jitter!r}")
+            self.fail(self.body_table, "jitter", f"must be a fraction of the spacing in [0, 0.5), got {jitter!r}")
         if not (isinstance(seed, int) and not isinstance(seed, bool)):
-            self.fail("body", "seed", f"must be an integer, got {seed!r}")
+            self.fail(self.body_table, "seed", f"must be an integer, got {seed!r}")
         if jitter:
             from .setups import jitter as jittered
 
             points = jittered(points, np.asarray(spacings), jitter, lower=lower, upper=upper, seed=seed)
+        if "rotation" in table:
+            points = self.rotated(table["rotation"], points, geometry)
         return points, volumes, ratio * spacings[0]
+
+    def rotated(self, table, points, geometry) -> np.ndarray:
+        """The lattice turned by the body's ``rotation`` (module docstring)."""
+        dim = geometry.dim
+        allowed = {"axis", "degrees", "about"} if dim == 3 else {"degrees", "about"}
+        if geometry.radial_axis is not None or dim == 1:
+            self.fail(self.body_table, "rotation", f"turns a planar 2-D or 3-D lattice; the geometry is {dim}-D "
+                                                   f"{geometry.name}")
+        if not isinstance(table, dict) or set(table) - allowed or "degrees" not in table:
+            self.fail(self.body_table, "rotation", f"is a table of {', '.join(sorted(allowed))} (degrees required), "
+                                                   f"got {table!r}")
+        degrees = table["degrees"]
+        if not (isinstance(degrees, (int, float)) and np.isfinite(degrees)):
+            self.fail(self.body_table, "rotation", f"degrees must be a finite angle, got {degrees!r}")
+        about = table.get("about", [0.0] * dim)
+        if not (isinstance(about, list) and len(about) == dim and all(isinstance(c, (int, float)) for c in about)):
+            self.fail(self.body_table, "rotation", f"about must be a point of {dim} coordinates, got {about!r}")
+        axis = table.get("axis", 2)
+        if not (isinstance(axis, int) and not isinstance(axis, bool) and 0 <= axis <= 2):
+            self.fail(self.body_table, "rotation", f"axis must be 0, 1 or 2, got {axis!r}")
+        angle = np.radians(degrees)
+        # the right-handed rotation about the axis: the two other coordinates (a, b) in cyclic order
+        a, b = ((1, 2), (2, 0), (0, 1))[axis] if dim == 3 else (0, 1)
+        centre = np.asarray(about, dtype=float)
+        turned = points - centre
+        first, second = turned[:, a].copy(), turned[:, b].copy()
+        turned[:, a] = np.cos(angle) * first - np.sin(angle) * second
+        turned[:, b] = np.sin(angle) * first + np.cos(angle) * second
+        return turned + centre
+
+    def cylinder(self, table, points, geometry) -> np.ndarray:
+        """The lattice particles inside the body's ``cylinder`` (module docstring)."""
+        if geometry.dim != 3 or geometry.radial_axis is not None:
+            self.fail(self.body_table, "cylinder", f"cuts a rod out of a 3-D planar lattice; the geometry is "
+                                          f"{geometry.dim}-D {geometry.name}")
+        if not isinstance(table, dict) or set(table) - {"axis", "radius", "centre"} or "radius" not in table:
+            self.fail(self.body_table, "cylinder", f"is a table {{axis = 0-2, radius = R [m], centre = [a, b]}} (radius "
+                                          f"required), got {table!r}")
+        axis, radius = table.get("axis", 2), table["radius"]
+        if not (isinstance(axis, int) and not isinstance(axis, bool) and 0 <= axis <= 2):
+            self.fail(self.body_table, "cylinder", f"axis must be 0, 1 or 2, got {axis!r}")
+        if not (isinstance(radius, (int, float)) and np.isfinite(radius) and radius > 0):
+            self.fail(self.body_table, "cylinder", f"radius must be a positive length in metres, got {radius!r}")
+        centre = table.get("centre", [0.0, 0.0])
+        if not (isinstance(centre, list) and len(centre) == 2 and all(isinstance(c, (int, float)) for c in centre)):
+            self.fail(self.body_table, "cylinder", f"centre must be two numbers (the coordinates other than axis {axis}), "
+                                          f"got {centre!r}")
+        across = [a for a in range(3) if a != axis]
+        distance = np.hypot(points[:, across[0]] - centre[0], points[:, across[1]] - centre[1])
+        inside = distance <= radius * (1.0 + 1e-9)
+        if not inside.any():
+            self.fail(self.body_table, "cylinder", f"of radius {radius!r} m holds none of the lattice's particles")
+        return inside
 
     def particle_file(self, table, dim):
         """Points, volumes and smoothing lengths of a body read from a .npz file."""
         for key in ("lower", "upper", "spacing", "particles", "smoothing_ratio"):
             if key in table:
-                self.fail("body", key, "belongs to a lattice; a body from a particle_file takes smoothing_length")
+                self.fail(self.body_table, key, "belongs to a lattice; a body from a particle_file takes smoothing_length")
         path = self.path.parent / str(table["particle_file"])
         try:
             with np.load(path) as data:
                 arrays = {name: data[name] for name in data.files}
         except (OSError, ValueError) as error:
-            self.fail("body", "particle_file", f"= {str(path)!r} cannot be read as a .npz file ({error})")
+            self.fail(self.body_table, "particle_file", f"= {str(path)!r} cannot be read as a .npz file ({error})")
         missing = sorted({"position", "volume"} - set(arrays))
         if missing:
-            self.fail("body", "particle_file", f"= {str(path)!r} has no {', '.join(missing)} (it holds "
+            self.fail(self.body_table, "particle_file", f"= {str(path)!r} has no {', '.join(missing)} (it holds "
                                                f"{', '.join(sorted(arrays))})")
         points, volumes = np.asarray(arrays["position"], float), np.asarray(arrays["volume"], float)
         if points.ndim != 2 or points.shape[1] != dim or volumes.shape != (points.shape[0],):
-            self.fail("body", "particle_file", f"needs position (n, {dim}) and volume (n,), got {points.shape} and "
+            self.fail(self.body_table, "particle_file", f"needs position (n, {dim}) and volume (n,), got {points.shape} and "
                                                f"{volumes.shape}")
         if not (np.all(np.isfinite(points)) and np.all(volumes > 0)):
-            self.fail("body", "particle_file", "needs finite positions and positive volumes")
+            self.fail(self.body_table, "particle_file", "needs finite positions and positive volumes")
         if "smoothing_length" in arrays:
             if "smoothing_length" in table:
-                self.fail("body", "smoothing_length", "is also in the particle file; give it in one place")
+                self.fail(self.body_table, "smoothing_length", "is also in the particle file; give it in one place")
             smoothing_length = np.asarray(arrays["smoothing_length"], float)
         elif "smoothing_length" in table:
             smoothing_length = table["smoothing_length"]
         else:
-            self.fail("body", None, "needs smoothing_length [m]: the particle file has none")
+            self.fail(self.body_table, None, "needs smoothing_length [m]: the particle file has none")
         if not np.all(np.asarray(smoothing_length) > 0):
-            self.fail("body", "smoothing_length", f"must be positive, got {smoothing_length!r}")
+            self.fail(self.body_table, "smoothing_length", f"must be positive, got {smoothing_length!r}")
         return points, volumes, smoothing_length
 
     def material(self, table):
@@ -414,7 +512,7 @@ class _Builder:
         if isinstance(table.get("material"), Material) and "material_file" not in table:
             return table["material"]  # given as the object (a scene built from Python)
         if ("material" in table) == ("material_file" in table):
-            self.fail("body", None, "needs exactly one of a [body.material] table and material_file")
+            self.fail(self.body_table, None, "needs exactly one of a [body.material] table and material_file")
         try:
             if "material_file" in table:
                 return load_material(self.path.parent / table["material_file"])
@@ -426,10 +524,10 @@ class _Builder:
     def vector(self, table, key, dim, default=None):
         value = table.get(key, default)
         if value is None:
-            self.fail("body", key, f"is missing: {dim} value(s), one per coordinate")
+            self.fail(self.body_table, key, f"is missing: {dim} value(s), one per coordinate")
         array = np.asarray(value, dtype=float) if isinstance(value, (list, int, float)) else None
         if array is None or not (array.ndim == 0 or array.shape == (dim,)) or not np.all(np.isfinite(array)):
-            self.fail("body", key, f"takes {dim} number(s), one per coordinate, got {value!r}")
+            self.fail(self.body_table, key, f"takes {dim} number(s), one per coordinate, got {value!r}")
         return np.broadcast_to(array, (dim,)).astype(float)
 
     # ------------------------------------------------------------------ components

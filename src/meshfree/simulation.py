@@ -24,6 +24,7 @@ from attrs import define, field, validators
 from threadpoolctl import ThreadpoolController
 
 from .basis import BasisBuilder, IllConditionedMomentMatrix, NonFiniteField
+from .bodies import combine_bodies
 from .boundaries import Boundary
 from .formulations import Formulation, UpdatedLagrangian, Workspace
 from .geometry import Geometry
@@ -100,10 +101,12 @@ class Simulation:
         check passed.
     """
 
-    initial: Mapping[str, object]
+    initial: Mapping[str, object] | None = None
     geometry: Geometry = field(validator=validators.instance_of(Geometry))
     basis: BasisBuilder = field(validator=validators.instance_of(BasisBuilder))
-    material: Material = field(validator=validators.instance_of(Material))
+    material: Material | None = field(default=None, validator=validators.optional(validators.instance_of(Material)))
+    #: Several bodies instead of ``initial`` and ``material`` (`meshfree.bodies`).
+    bodies: tuple = field(default=(), converter=tuple)
     formulation: Formulation = field(factory=UpdatedLagrangian, validator=validators.instance_of(Formulation))
     boundaries: tuple = field(default=(), converter=tuple, validator=_tuple_of(Boundary))
     smoother: Smoother | None = field(default=None, validator=validators.optional(validators.instance_of(Smoother)))
@@ -124,6 +127,16 @@ class Simulation:
     _first_dt: float | None = field(init=False, default=None, repr=False)
 
     def __attrs_post_init__(self):
+        if self.bodies:
+            if self.initial is not None or self.material is not None:
+                raise ConfigurationError("give either bodies=[...] or initial= and material=, not both")
+            try:
+                self.initial, self.material = combine_bodies(self.bodies)
+            except ValueError as error:
+                raise ConfigurationError(str(error)) from None
+        elif self.initial is None or self.material is None:
+            missing = [name for name in ("initial", "material") if getattr(self, name) is None]
+            raise ConfigurationError(f"a Simulation needs {' and '.join(missing)} (or bodies=[...])")
         self.state = self._allocate_checked()
         self.material.initialise(self.state)
         self.workspace = self.formulation.workspace(
@@ -150,12 +163,18 @@ class Simulation:
         for boundary in self.boundaries:
             computed |= set(boundary.provides)
         readers: dict[str, list[str]] = {}
+        given = set(self.initial)
         for role, component in self.components():
-            for name in sorted(set(component.reads) | set(getattr(component, "evolves", ()))):
+            # ``accepts``: fields a component uses where the initial state gives them.
+            used = set(component.reads) | set(getattr(component, "evolves", ())) | (set(getattr(component, "accepts", ())) & given)
+            for name in sorted(used):
                 readers.setdefault(name, []).append(f"{type(component).__name__} ({role})")
         readers.setdefault("position", []).append(f"{self.basis.name} (basis)")
         needed = set(readers) - computed
-        given = set(self.initial)
+        if "body" in given and np.unique(np.asarray(self.initial["body"])).size > 1 and \
+                "body" not in getattr(self.formulation, "accepts", ()):
+            problems.append(f"the scene has several bodies, but {self.formulation.name} does not keep bodies apart "
+                            f"(its neighbours would join them); use a formulation that does (variational_solid)")
         for name in sorted(needed - given):
             problems.append(
                 f"{' and '.join(readers[name])} read(s) {name!r}, which no component computes "

@@ -160,9 +160,10 @@ def test_configuration_rejects_unsupported_geometry():
     points = np.linspace(0.0, 1e-3, 10)[:, None]
     initial = {"position": points, "velocity": np.zeros((10, 1)), "mass": 1.0, "density": 7830.0,
                "smoothing_length": 1.5e-4, **material.internal_fields}
-    with pytest.raises(mf.ConfigurationError, match="2-D planar and axisymmetric geometry, not Planar in 1-D"):
-        mf.Simulation(initial=initial, geometry=mf.geometry.Planar(dimension=1), basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
-                      material=material, formulation=VariationalSolid())
+    with pytest.raises(mf.ConfigurationError, match="axisymmetric geometry, not SphericalRadial in 1-D"):
+        mf.Simulation(initial=initial, geometry=mf.geometry.SphericalRadial(),
+                      basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()), material=material,
+                      formulation=VariationalSolid())
 
 
 def test_configuration_refuses_a_smoother():

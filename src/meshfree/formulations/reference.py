@@ -7,11 +7,15 @@ image at ``x_axis -> 2 position - x_axis``; scalars are even across it and the v
 component along ``axis`` is odd. Particles on the plane are their own images. Two planes
 with different axes may be given (the symmetry axis ``R = 0`` of an axisymmetric body and a
 rigid anvil ``Z = Z_0``); a particle near both has an image across each and one across both.
-The pairs of a row are stored in four parts, each contiguous, in the order
+Up to three planes with different axes may be given (in 3-D, two planes of symmetry of a
+quarter rod and an anvil). The pairs of a row are stored in parts, each contiguous, one per
+set of planes crossed, numbered by the bits of the planes in the set:
 
     0: direct neighbours,  1: images across plane 0,  2: images across plane 1,  3: across both,
+    4: across plane 2,  5: across planes 0 and 2,  6: across planes 1 and 2,  7: across all three,
 
-with ``row_bounds[i, p] .. row_bounds[i, p + 1]`` the pairs of part ``p`` of row ``i``, so
+four parts for up to two planes and eight for three (`part_count`), with
+``row_bounds[i, p] .. row_bounds[i, p + 1]`` the pairs of part ``p`` of row ``i``, so
 that a loop knows a pair's kind without reading a flag. An image across plane ``a`` has the
 position ``sign * x + shift`` and the velocity ``sign * v`` of its source, with the part's
 ``sign`` (+-1 per coordinate) and ``shift`` (``2 position`` along the flipped axis, else 0).
@@ -32,10 +36,26 @@ from ..basis import IllConditionedMomentMatrix
 from ..boundaries import MirrorPlane
 from ..neighbors import NeighborList, find_neighbors
 
-__all__ = ["MirrorPlane", "PARTS", "part_tables", "reference_pairs", "HOURGLASS_REGULARISATION"]
+__all__ = ["MirrorPlane", "PARTS", "MAX_PLANES", "part_count", "part_tables", "reference_pairs",
+           "HOURGLASS_REGULARISATION"]
 
-#: Pair parts of a row: direct, images across plane 0, across plane 1, across both.
+#: Pair parts of a row with up to two planes: direct, images across plane 0, across plane 1,
+#: across both.
 PARTS = 4
+#: The most mirror planes a reference takes (one per axis of 3-D space).
+MAX_PLANES = 3
+
+
+def part_count(planes) -> int:
+    """The parts of a row for these planes (module docstring): 4 for up to two, 8 for three."""
+    if len(planes) > MAX_PLANES:
+        raise ValueError(f"a reference takes at most {MAX_PLANES} mirror planes, got {len(planes)}")
+    return PARTS if len(planes) <= 2 else 2 ** len(planes)
+
+
+def _crossed(part, count):
+    """The indices of the planes that part ``part`` crosses (its bits, below ``count``)."""
+    return [index for index in range(count) if part >> index & 1]
 
 #: Passes of the detachment of particles too stiff (`reference_pairs`) at one update.
 STIFFNESS_PASSES = 3
@@ -45,12 +65,14 @@ HOURGLASS_REGULARISATION = 0.01
 
 
 def part_tables(planes, dim) -> tuple[np.ndarray, np.ndarray]:
-    """(sign, shift), each (PARTS, dim): the image of a source x in part p is
-    ``sign[p] * x + shift[p]``, its velocity ``sign[p] * v``."""
-    sign = np.ones((PARTS, dim))
-    shift = np.zeros((PARTS, dim))
-    for part, members in ((1, (0,)), (2, (1,)), (3, (0, 1))):
-        for index in members:
+    """(sign, shift), each (`part_count`, dim): the image of a source x in part p is
+    ``sign[p] * x + shift[p]``, its velocity ``sign[p] * v``. A part that crosses a plane
+    absent from ``planes`` is unused (it keeps the identity)."""
+    parts = part_count(planes)
+    sign = np.ones((parts, dim))
+    shift = np.zeros((parts, dim))
+    for part in range(1, parts):
+        for index in _crossed(part, parts.bit_length() - 1):
             if index < len(planes):
                 plane = planes[index]
                 sign[part, plane.axis] = -1.0
@@ -96,9 +118,12 @@ def _images(position, volume, smoothing_length, planes, reach, attached):
     source particle and part."""
     sign, shift = part_tables(planes, position.shape[1])
     near = [(np.abs(position[:, plane.axis] - plane.position) < reach) & ~plane.on_plane & attached for plane in planes]
-    parts = [(1, near[0])] if planes else []
-    if len(planes) > 1:
-        parts += [(2, near[1]), (3, near[0] & near[1])]
+    parts = []
+    for part in range(1, 2 ** len(planes)):
+        mask = attached.copy()
+        for index in _crossed(part, len(planes)):
+            mask &= near[index]
+        parts.append((part, mask))
     sources, kinds = [], []
     for part, mask in parts:
         index = np.flatnonzero(mask)
@@ -111,7 +136,7 @@ def _images(position, volume, smoothing_length, planes, reach, attached):
 
 
 def reference_pairs(position, volume, smoothing_length, geometry, basis, planes, *, attached=None,
-                    detach=False, largest_stiffness=np.inf) -> dict:
+                    detach=False, largest_stiffness=np.inf, body=None) -> dict:
     """The pair structure of a reference configuration (positions, ring volumes ``V = m /
     rho`` and smoothing lengths) with its mirror ``planes``: the basis gradients ``G_ik`` on
     the cloud with its images, the normalised hourglass weights with their reference moments,
@@ -122,7 +147,9 @@ def reference_pairs(position, volume, smoothing_length, geometry, basis, planes,
     so that ring volumes do not tilt supports.
 
     ``attached`` (default all) are the particles that take part; the others have no pairs and
-    are no one's neighbour. With ``detach``, a particle whose support cannot carry the basis
+    are no one's neighbour. ``body`` (default one body), the body index of each particle: a
+    particle's neighbours (and their images) are of its own body alone, so that bodies meet
+    only through their contacts (`meshfree.bodies`). With ``detach``, a particle whose support cannot carry the basis
     (`IllConditionedMomentMatrix`: too few neighbours, or all on a line, as at the rim of a
     face spread into a sheet one particle thick) is detached too, and the structure built
     again without it, until every attached particle has a basis; without ``detach`` the error
@@ -133,7 +160,7 @@ def reference_pairs(position, volume, smoothing_length, geometry, basis, planes,
     passes = 0
     while True:
         try:
-            pairs = _reference_pairs(position, volume, smoothing_length, geometry, basis, planes, attached)
+            pairs = _reference_pairs(position, volume, smoothing_length, geometry, basis, planes, attached, body)
         except IllConditionedMomentMatrix as error:
             if not detach:
                 raise
@@ -150,7 +177,7 @@ def reference_pairs(position, volume, smoothing_length, geometry, basis, planes,
         attached &= ~stiff
 
 
-def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes, attached) -> dict:
+def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes, attached, body=None) -> dict:
     n, dim = position.shape
     spacing = geometry.particle_spacing(position, volume)
     weights = spacing**dim
@@ -161,34 +188,36 @@ def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes
     cloud_weights = np.concatenate([weights, image_weights])
     cloud_h = np.concatenate([smoothing_length, image_h])
     # Images across a covered plane only for the owners over its contact region.
-    allowed = np.ones((n, PARTS), dtype=np.bool_)
+    parts = part_count(planes)
+    allowed = np.ones((n, parts), dtype=np.bool_)
     for index, plane in enumerate(planes):
         if plane.covered is not None:
             covered = _covered_owners(position, plane, spacing)
-            for p in (1 + index, 3):
-                if p != 3 or len(planes) > 1:
+            for p in range(1, 2 ** len(planes)):
+                if p >> index & 1:
                     allowed[:, p] &= covered
     allowed[~attached, :] = False
     keep = np.concatenate([attached, np.ones(source.size, dtype=np.bool_)])
     found = find_neighbors(points, basis.kernel.support * cloud_h)
     image_part = np.concatenate([np.zeros(n, dtype=np.int64), part])
-    offsets, indices = _filtered_rows(found.offsets, found.indices, n, image_part, allowed, keep)
+    full_source = np.concatenate([np.arange(n, dtype=np.int64), source])
+    point_body = np.zeros(points.shape[0]) if body is None else np.asarray(body, dtype=np.float64)[full_source]
+    offsets, indices = _filtered_rows(found.offsets, found.indices, n, image_part, allowed, keep, point_body)
     neighbors = NeighborList(offsets=offsets, indices=indices)
     operators = basis.operators(points, cloud_weights, cloud_h, derivatives=("gradient",), neighbors=neighbors,
                                 support_only=source.size, targets=np.flatnonzero(attached))
     pairs = int(offsets[n])
     pair_weights = np.empty((2 * dim + 1, pairs))
     neighbour = np.empty(pairs, dtype=np.uint32)
-    row_bounds = np.empty((n, PARTS + 1), dtype=np.uint64)
+    row_bounds = np.empty((n, parts + 1), dtype=np.uint64)
     reference_moment = np.zeros((n, dim, dim))
     reference_sum = np.zeros((n, dim))
-    full_source = np.concatenate([np.arange(n, dtype=np.int64), source])
     _order_reference_rows(
         points, cloud_weights, smoothing_length, offsets, indices, full_source, image_part,
         np.ascontiguousarray(operators.weights[:, :pairs]), np.ascontiguousarray(operators.pair_w[:pairs]),
         HOURGLASS_REGULARISATION, pair_weights, neighbour, row_bounds, reference_moment, reference_sum,
     )
-    transpose_bounds = np.empty((n, PARTS + 1), dtype=np.uint64)
+    transpose_bounds = np.empty((n, parts + 1), dtype=np.uint64)
     transpose_owner = np.empty(pairs, dtype=np.uint32)
     transpose_weights = np.empty((dim + 1, pairs))
     _transpose_pairs(row_bounds, neighbour, pair_weights, transpose_bounds, transpose_owner, transpose_weights)
@@ -203,22 +232,25 @@ def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes
 
 
 @numba.njit(cache=True)
-def _filtered_rows(offsets, indices, n, image_part, allowed, keep):
+def _filtered_rows(offsets, indices, n, image_part, allowed, keep, body):
     """The first ``n`` rows of a neighbour list, without the pairs whose part the owner may not
-    use (``allowed[i, part]``) and without the points not kept (detached particles)."""
+    use (``allowed[i, part]``), without the points not kept (detached particles) and without
+    the points of another body (``body`` per point of the cloud, an image's its source's)."""
     kept = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         count = 0
         for p in range(offsets[i], offsets[i + 1]):
-            if allowed[i, image_part[indices[p]]] and keep[indices[p]]:
+            j = indices[p]
+            if allowed[i, image_part[j]] and keep[j] and body[j] == body[i]:
                 count += 1
         kept[i + 1] = kept[i] + count
     out = np.empty(kept[n], dtype=indices.dtype)
     for i in range(n):
         slot = kept[i]
         for p in range(offsets[i], offsets[i + 1]):
-            if allowed[i, image_part[indices[p]]] and keep[indices[p]]:
-                out[slot] = indices[p]
+            j = indices[p]
+            if allowed[i, image_part[j]] and keep[j] and body[j] == body[i]:
+                out[slot] = j
                 slot += 1
     # The mirror images have no rows of their own (``support_only``): empty ones.
     full = np.empty(offsets.size, dtype=np.int64)
@@ -280,7 +312,7 @@ def _order_reference_rows(points, volumes, smoothing_length, offsets, indices, s
 
 @numba.njit(cache=True)
 def _transpose_pairs(row_bounds, neighbour, pair_weights, transpose_bounds, transpose_owner, transpose_weights):
-    """The pairs ordered by their neighbour k (the rows of the force gather), in the same four
+    """The pairs ordered by their neighbour k (the rows of the force gather), in the same
     parts by the kind of image through which the owner sees k, each part by owner (a counting
     sort)."""
     n = row_bounds.shape[0]

@@ -85,9 +85,11 @@ from ..geometry import Geometry
 from ..integrators import kinetic_energy
 from ..materials import Kinematics, Material
 from .base import Formulation, Workspace
-from .reference import PARTS, part_tables, reference_pairs
+from ..specialise import specialised
+from ._solid_loops import record_width
+from .reference import MAX_PLANES, part_tables, reference_pairs
 
-__all__ = ["VariationalSolid", "SolidWorkspace", "ReferenceNotAtRest", "REFERENCE_TOLERANCE"]
+__all__ = ["VariationalSolid", "SolidWorkspace", "ReferenceNotAtRest", "REFERENCE_TOLERANCE", "planar_loops"]
 
 #: Largest deviation of F from the identity (largest entry of ``abs(F - I)``) accepted in the
 #: reference configuration (round-off of a consistent basis is 1e-12; SPH's at a free surface
@@ -165,6 +167,9 @@ class VariationalSolid(Formulation):
 
     #: Fields this formulation sets itself at time 0 (no initial value needed).
     provides = frozenset({"hourglass_heat", "viscous_heat"})
+    #: Used where the initial state gives it: the body of each particle, whose reference
+    #: pairs join particles of one body only (`meshfree.bodies`).
+    accepts = frozenset({"body"})
     #: `SolidWorkspace` calls these; not ``adjust_stress``: the force is the transpose of the
     #: stress power, whose surfaces are traction free with no condition (module docstring).
     calls_hooks = frozenset({"initialise", "constrain_velocity", "add_acceleration", "after_step", "energy_terms",
@@ -183,14 +188,20 @@ class VariationalSolid(Formulation):
         if smoother is not None:
             problems.append(f"{type(smoother).__name__} (smoother): {self.name} is stabilised by its hourglass and bulk "
                             f"viscosities, whose heat it counts; it takes no smoother")
-        planar = geometry.radial_axis is None and geometry.dim == 2
+        planar = geometry.radial_axis is None and geometry.dim in (1, 2, 3)
         axisymmetric = geometry.radial_axis == 0 and geometry.curved_directions == 1 and geometry.dim == 2
         if not (planar or axisymmetric):
-            problems.append(f"{self.name} is written for 2-D planar and axisymmetric geometry, not "
-                            f"{geometry.name} in {geometry.dim}-D")
+            problems.append(f"{self.name} is written for planar geometry in 1, 2 or 3 dimensions and for "
+                            f"axisymmetric geometry, not {geometry.name} in {geometry.dim}-D")
         anvils = [boundary for boundary in boundaries if isinstance(boundary, RigidAnvil)]
         if len(anvils) > 1:
             problems.append(f"{self.name} takes one mirrored anvil, got {len(anvils)}")
+        mirrors = [boundary for boundary in boundaries if "mirror_plane" in boundary.needs_hooks
+                   or getattr(boundary, "mirror", False)]
+        axes = [getattr(boundary, "axis", geometry.radial_axis) for boundary in mirrors]
+        if len(mirrors) > MAX_PLANES or len(set(axes)) < len(axes):
+            problems.append(f"{self.name} mirrors across at most {MAX_PLANES} planes, one normal to each axis; got "
+                            f"{', '.join(f'{boundary!r}' for boundary in mirrors)}")
         for boundary in anvils:
             if geometry.radial_axis is not None and boundary.axis == geometry.radial_axis:
                 problems.append(f"{boundary!r}: an anvil normal to the radial axis of {geometry.name} geometry")
@@ -266,7 +277,9 @@ class SolidWorkspace(Workspace):
     hourglass_sum: np.ndarray  # (n, d): sum_k w_ik e_ik
     hourglass_power: np.ndarray  # sum_k w_ik |e_ik|^2, then times V0 mu
     hourglass_scale: np.ndarray  # c_i = V0_i mu_i (zero until the first step's dissipation)
-    owner_record: np.ndarray  # (n, 11): V0 P (+ hourglass), c Fdot, c (Fdot X - v), c per particle
+    #: (n, 2 D^2 + D + 1), per particle: V0 P (+ hourglass), c Fdot, c (Fdot X - v), c
+    #: (`meshfree.formulations._solid_loops.RECORD_FIELDS`).
+    owner_record: np.ndarray
     hoop_force: np.ndarray
     viscous_pressure: np.ndarray
     heat: np.ndarray  # specific heat released in the step [J/kg]
@@ -305,6 +318,12 @@ class SolidWorkspace(Workspace):
     #: or None.
     contact_pending_since: int | None = None
     kinematics: Kinematics | None = None
+    #: The loops of a step for 1-D and 3-D planar geometry (`planar_loops`), or None: the
+    #: hand-unrolled 2-D loops of this module.
+    loops: object = None
+    #: The body index of each particle (`meshfree.bodies`), or None for one body: the pairs
+    #: join particles of one body only.
+    body: np.ndarray | None = None
 
     @classmethod
     def build(cls, formulation, state, geometry, basis, material, boundaries):
@@ -314,7 +333,9 @@ class SolidWorkspace(Workspace):
             boundary.initialise(state, on_axis)
         planes = _mirror_planes(boundaries, state, geometry, on_axis)
         smoothing_length = state.smoothing_length.copy()
-        pairs = reference_pairs(state.position, state.mass / state.density, smoothing_length, geometry, basis, planes)
+        body = np.array(state.body) if "body" in state else None
+        pairs = reference_pairs(state.position, state.mass / state.density, smoothing_length, geometry, basis, planes,
+                                body=body)
         sign, shift = part_tables(planes, dim)
         stiffness_scale = float(np.max(smoothing_length * pairs["operator_stiffness"]))
         mirrored_contact = (np.array(state.in_contact)
@@ -330,13 +351,15 @@ class SolidWorkspace(Workspace):
             deformation_rate=np.zeros((n, dim, dim)), hoop_stretch=np.ones(n), volume_ratio=np.ones(n),
             velocity_gradient=np.zeros((n, 3, 3)), divergence=np.zeros(n),
             hourglass_moment=np.zeros((n, dim, dim)), hourglass_sum=np.zeros((n, dim)), hourglass_power=np.zeros(n),
-            hourglass_scale=np.zeros(n), owner_record=np.zeros((n, 11)), hoop_force=np.zeros(n),
+            hourglass_scale=np.zeros(n), owner_record=np.zeros((n, record_width(dim))), hoop_force=np.zeros(n),
             viscous_pressure=np.zeros(n), heat=np.zeros(n), folded=np.zeros(n, dtype=np.bool_),
             previous_deformation=np.broadcast_to(np.eye(dim), (n, dim, dim)).copy(), previous_hoop_stretch=np.ones(n),
-            mirrored_contact=mirrored_contact, constraint_impulse=np.zeros(dim),
+            mirrored_contact=mirrored_contact, constraint_impulse=np.zeros(dim), body=body,
             positions_moved_by_boundaries=any("position" in boundary.writes and not _mirrors_contact(boundary)
                                               for boundary in boundaries),
         )
+        if dim != 2:
+            workspace.loops = planar_loops(dim)
         full = workspace.velocity_gradient
         workspace.kinematics = Kinematics(velocity_gradient=full[:, :dim, :dim], full_velocity_gradient=full,
                                           divergence=workspace.divergence, on_axis=on_axis)
@@ -398,8 +421,9 @@ class SolidWorkspace(Workspace):
         Positions moved by hand between two runs are found by `begin_run`."""
         self.step_dt = 0.0 if dt is None else float(dt)
         if dt is None or self.positions_moved_by_boundaries:
-            _deformation_gradient(state.position, self.row_bounds, self.neighbour, self.pair_weights, self.part_sign,
-                                  self.part_shift, self.deformation_gradient)
+            deformation_gradient = _deformation_gradient if self.loops is None else self.loops.deformation_gradient
+            deformation_gradient(state.position, self.row_bounds, self.neighbour, self.pair_weights, self.part_sign,
+                                 self.part_shift, self.deformation_gradient)
             dt = 0.0
         self._kinematics(state, float(dt))
 
@@ -414,6 +438,16 @@ class SolidWorkspace(Workspace):
         self.position_between_runs[...] = state.position
 
     def _kinematics(self, state, dt) -> None:
+        if self.loops is not None:
+            self.folded_count, self.least_stretch = self.loops.kinematics(
+                state.velocity, dt, self.row_bounds, self.neighbour, self.pair_weights, self.part_sign,
+                self.hourglass_reference_moment, self.hourglass_reference_sum, self.formulation.hourglass is not None,
+                self.reference_smoothing_length, self.stable_length_reference, self.reference_density,
+                self.deformation_gradient, self.inverse_deformation, self.deformation_rate, self.volume_ratio,
+                self.velocity_gradient, self.divergence, state.smoothing_length, self.stable_length, state.density,
+                self.hourglass_moment, self.hourglass_sum, self.hourglass_power, self.folded,
+            )
+            return
         self.folded_count, self.least_stretch = _kinematics(
             state.velocity, state.position, dt, self.row_bounds, self.neighbour, self.pair_weights, self.part_sign,
             self.hourglass_reference_moment, self.hourglass_reference_sum,
@@ -444,6 +478,21 @@ class SolidWorkspace(Workspace):
         """Internal force over mass (module docstring) into ``out``, U_R = 0 on the axis, then
         the boundaries' forces."""
         hourglass = self.formulation.hourglass is not None
+        if self.loops is not None:
+            self.loops.weighted_stress(
+                state.deviatoric_stress, state.pressure, self.viscous_pressure, self.inverse_deformation,
+                self.volume_ratio, self.reference_volume, self.reference_position, self.hourglass_moment,
+                self.hourglass_scale, hourglass, self.deformation_rate, state.velocity, self.row_bounds,
+                self.owner_record,
+            )
+            self.loops.gather_forces(
+                state.velocity, self.reference_position, self.transpose_bounds, self.transpose_owner,
+                self.transpose_weights, self.part_sign, self.part_shift, self.owner_record, self.hourglass_sum,
+                self.hourglass_scale, hourglass, state.mass, out,
+            )
+            for boundary in self.boundaries:
+                boundary.add_acceleration(state, out)
+            return
         _weighted_stress(
             state.deviatoric_stress, state.pressure, self.viscous_pressure, self.inverse_deformation,
             self.hoop_stretch, self.volume_ratio, self.reference_volume, self.reference_position, self.on_axis,
@@ -508,7 +557,11 @@ class SolidWorkspace(Workspace):
         central-difference scheme does) is the update's energy jump, counted in
         ``reference_energy_jump`` and left in the energy account's error."""
         dim = self.deformation_gradient.shape[1]
-        _compose(self.deformation_gradient, self.hoop_stretch, self.previous_deformation, self.previous_hoop_stretch)
+        if self.loops is None:
+            _compose(self.deformation_gradient, self.hoop_stretch, self.previous_deformation,
+                     self.previous_hoop_stretch)
+        else:
+            self.loops.compose(self.deformation_gradient, self.previous_deformation)
         self.reference_smoothing_length[...] = self.initial_smoothing_length * _largest_stretch(self.previous_deformation)
         self.reference_position[...] = state.position
         self.reference_volume[...] = state.mass / state.density
@@ -533,7 +586,7 @@ class SolidWorkspace(Workspace):
         planes = _mirror_planes(self.boundaries, state, self.geometry, self.on_axis)
         pairs = reference_pairs(self.reference_position, self.reference_volume, self.reference_smoothing_length,
                                 self.geometry, self.basis, planes, attached=self.attached, detach=True,
-                                largest_stiffness=DETACHING_STIFFNESS * self.stiffness_scale)
+                                largest_stiffness=DETACHING_STIFFNESS * self.stiffness_scale, body=self.body)
         for name, value in pairs.items():
             setattr(self, name, value)
         with np.errstate(divide="ignore"):
@@ -632,7 +685,9 @@ def _mirror_planes(boundaries, state, geometry, on_axis) -> list:
 
 
 def _largest_stretch(F) -> np.ndarray:
-    """The largest singular value of each 2 x 2 block of F."""
+    """The largest singular value of each D x D block of F (closed form in 2-D)."""
+    if F.shape[1] != 2:
+        return np.linalg.svd(F, compute_uv=False).max(axis=1)
     a2 = F[:, 0, 0] ** 2 + F[:, 1, 0] ** 2
     b2 = F[:, 0, 1] ** 2 + F[:, 1, 1] ** 2
     c2 = F[:, 0, 0] * F[:, 0, 1] + F[:, 1, 0] * F[:, 1, 1]
@@ -640,6 +695,27 @@ def _largest_stretch(F) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- compiled loops
+def _one():
+    return 1
+
+
+def _two():
+    return 2
+
+
+def _three():
+    return 3
+
+
+_DIMENSIONS = {1: _one, 2: _two, 3: _three}
+
+
+def planar_loops(dim: int):
+    """The step's loops for planar geometry in ``dim`` dimensions: the template
+    `meshfree.formulations._solid_loops` specialised for it (`meshfree.specialise`)."""
+    return specialised("meshfree.formulations._solid_loops", (("dimension", _DIMENSIONS[dim]),))
+
+
 @numba.njit(cache=True)
 def _contact_changed(in_contact, mirrored):
     """Whether the contact differs from the one the images were built with."""
@@ -711,7 +787,7 @@ def _deformation_gradient(position, bounds, neighbour, pair_weights, sign, shift
     for i in numba.prange(position.shape[0]):
         f00 = f01 = f10 = f11 = 0.0
         xi0, xi1 = position[i, 0], position[i, 1]
-        for part in range(PARTS):
+        for part in range(bounds.shape[1] - 1):
             s0, s1, t0, t1 = sign[part, 0], sign[part, 1], shift[part, 0], shift[part, 1]
             for p in range(bounds[i, part], bounds[i, part + 1]):
                 k = neighbour[p]
@@ -748,7 +824,7 @@ def _kinematics(velocity, position, dt, bounds, neighbour, pair_weights, sign, r
     count = 0
     least = 1.0
     for i in numba.prange(n):
-        if bounds[i, 0] == bounds[i, PARTS]:
+        if bounds[i, 0] == bounds[i, bounds.shape[1] - 1]:
             # A detached particle (no pairs) keeps its F, J, density and smoothing length.
             folded[i] = False
             Fdot_out[i, 0, 0] = Fdot_out[i, 0, 1] = Fdot_out[i, 1, 0] = Fdot_out[i, 1, 1] = 0.0
@@ -765,7 +841,7 @@ def _kinematics(velocity, position, dt, bounds, neighbour, pair_weights, sign, r
         b0 = b1 = 0.0
         c_sum = 0.0
         vi0, vi1 = velocity[i, 0], velocity[i, 1]
-        for part in range(PARTS):
+        for part in range(bounds.shape[1] - 1):
             s0, s1 = sign[part, 0], sign[part, 1]
             for p in range(bounds[i, part], bounds[i, part + 1]):
                 k = neighbour[p]
@@ -889,7 +965,7 @@ def _weighted_stress(deviatoric, pressure, viscous_pressure, Finv, hoop, J, V0, 
     in the internal force."""
     n = Finv.shape[0]
     for i in numba.prange(n):
-        if bounds[i, 0] == bounds[i, PARTS]:
+        if bounds[i, 0] == bounds[i, bounds.shape[1] - 1]:
             hoop_force[i] = 0.0
             continue
         total_pressure = pressure[i] + viscous_pressure[i]
@@ -947,7 +1023,7 @@ def _gather_forces(velocity, reference_position, bounds, transpose_owner, transp
         off0 = off1 = 0.0  # S A t
         scale = 0.0  # sum of w c
         own0 = own1 = 0.0  # S sum w c (Fdot X - v)
-        for part in range(PARTS):
+        for part in range(bounds.shape[1] - 1):
             start, stop = bounds[k, part], bounds[k, part + 1]
             if start == stop:
                 continue

@@ -1,0 +1,194 @@
+"""Several bodies in one simulation.
+
+A `Body` is a named set of particles with its own initial fields and its material. A
+`Simulation` given ``bodies=[...]`` holds them all in one particle state, body after body,
+with the field ``body`` (0, 1, ... in the order given) on each particle. A formulation that
+keeps bodies apart (``Formulation.separates_bodies``: the variational solid, whose reference
+pairs join particles of one body only) lets them meet only through a contact between bodies
+(`meshfree.contacts.BodyContact`).
+
+Bodies of different materials share the particle state through `BodyMaterials`, which hands
+each body's particles (contiguous views of the state's arrays) to that body's material. Their
+materials must carry the same internal fields (two solids, e.g. Johnson-Cook copper and steel,
+or two gases); a gas body beside a solid body is refused before the first step, naming the
+fields that differ.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+from attrs import field, frozen, validators
+
+from .materials import Kinematics, Material
+from .particles import FIELD_KINDS, ParticleState, field_shape
+
+__all__ = ["Body", "BodyMaterials", "combine_bodies", "body_ranges"]
+
+
+def _name(instance, attribute, value):
+    if not (isinstance(value, str) and value):
+        raise ValueError(f"Body.name must be a non-empty string, got {value!r}")
+
+
+@frozen(kw_only=True)
+class Body:
+    """``name``, ``material`` and ``initial``: the body's initial fields, as `Simulation`'s
+    ``initial`` (name -> array or scalar; ``position`` sets the particle count)."""
+
+    name: str = field(validator=_name)
+    material: Material = field(validator=validators.instance_of(Material))
+    initial: Mapping = field(eq=False)
+
+    @property
+    def particle_count(self) -> int:
+        position = np.asarray(self.initial.get("position", np.empty((0, 0))))
+        return int(position.shape[0]) if position.ndim == 2 else 0
+
+
+def combine_bodies(bodies) -> tuple[dict, Material]:
+    """The initial fields of all ``bodies``, body after body, with ``body`` (the index of each
+    particle's body), and their material: the one they share, or their `BodyMaterials`.
+    Raises ValueError naming what does not fit: materials of different internal fields, a
+    field given for some bodies only, an empty body."""
+    bodies = tuple(bodies)
+    if not bodies or not all(isinstance(body, Body) for body in bodies):
+        raise ValueError(f"bodies must be a non-empty sequence of meshfree.bodies.Body, got {bodies!r}")
+    names = [body.name for body in bodies]
+    if len(set(names)) < len(names):
+        raise ValueError(f"body names must differ, got {names}")
+    for body in bodies:
+        if body.particle_count == 0:
+            raise ValueError(f"body {body.name!r} has no particles (its initial 'position' must be (n, d), n >= 1)")
+    first = bodies[0].material
+    for body in bodies[1:]:
+        if set(body.material.internal_fields) != set(first.internal_fields):
+            differ = sorted(set(body.material.internal_fields) ^ set(first.internal_fields))
+            raise ValueError(f"body {body.name!r} is of {body.material.name}, body {bodies[0].name!r} of {first.name}: "
+                             f"the materials of one simulation carry the same internal fields (they differ in "
+                             f"{differ})")
+    if all(body.material == first for body in bodies):
+        material = first
+    else:
+        material = BodyMaterials(materials=tuple(body.material for body in bodies))
+    fields = set(bodies[0].initial)
+    for body in bodies[1:]:
+        if set(body.initial) != fields:
+            differ = sorted(set(body.initial) ^ fields)
+            raise ValueError(f"body {body.name!r} sets the fields {sorted(body.initial)}, body {bodies[0].name!r} "
+                             f"{sorted(fields)}: every body sets the same ones (they differ in {differ})")
+    if "body" in fields:
+        raise ValueError("a body's initial fields do not set 'body': it is the index of the body, set for each")
+    dim = np.asarray(bodies[0].initial["position"]).shape[1]
+    initial = {}
+    for name in sorted(fields):
+        if name not in FIELD_KINDS:
+            raise ValueError(f"body {bodies[0].name!r} sets {name!r}, which is not a registered field "
+                             f"(meshfree.particles.register_field)")
+        parts = []
+        for body in bodies:
+            shape = field_shape(name, body.particle_count, dim)
+            try:
+                parts.append(np.broadcast_to(np.asarray(body.initial[name], dtype=float), shape))
+            except ValueError:
+                raise ValueError(f"body {body.name!r}: {name!r} has shape {np.shape(body.initial[name])}, which "
+                                 f"does not fit its {body.particle_count} particles {shape}") from None
+        initial[name] = np.concatenate(parts)
+    initial["body"] = np.concatenate([np.full(body.particle_count, float(index)) for index, body in enumerate(bodies)])
+    return initial, material
+
+
+def body_ranges(body: np.ndarray) -> list[tuple[int, int]]:
+    """The (start, stop) of each body's particles in a state whose bodies lie one after the
+    other (as `combine_bodies` puts them)."""
+    body = np.asarray(body)
+    edges = np.flatnonzero(np.diff(body)) + 1
+    starts = np.concatenate([[0], edges])
+    stops = np.concatenate([edges, [body.size]])
+    return list(zip(starts.tolist(), stops.tolist()))
+
+
+def _sub_state(state, start, stop) -> ParticleState:
+    """The particles ``start:stop`` of ``state``: views of its arrays (writes go through)."""
+    return ParticleState(arrays={name: values[start:stop] for name, values in state.arrays.items()}, dim=state.dim,
+                         time=state.time, step=state.step, last_dt=state.last_dt)
+
+
+@frozen(kw_only=True)
+class BodyMaterials(Material):
+    """The materials of several bodies, body ``k``'s particles (``body == k``, contiguous, as
+    `combine_bodies` lays them out) handed to ``materials[k]`` (module docstring). ``eos`` is
+    the first body's, for a reader that asks for one; each material applies its own."""
+
+    materials: tuple = field(converter=tuple)
+    eos: object = field(init=False)
+
+    @eos.default
+    def _first_eos(self):
+        return self.materials[0].eos
+
+    def __attrs_post_init__(self):
+        if not self.materials or not all(isinstance(material, Material) for material in self.materials):
+            raise ValueError(f"BodyMaterials takes one meshfree Material per body, got {self.materials!r}")
+
+    @property
+    def name(self) -> str:
+        return " | ".join(material.name for material in self.materials)
+
+    @property
+    def reads(self):
+        return frozenset().union(*(material.reads for material in self.materials))
+
+    @property
+    def writes(self):
+        return frozenset().union(*(material.writes for material in self.materials))
+
+    @property
+    def evolves(self):
+        return frozenset().union(*(material.evolves for material in self.materials))
+
+    @property
+    def internal_fields(self):
+        return dict(self.materials[0].internal_fields)
+
+    def _parts(self, state):
+        ranges = body_ranges(state.body)
+        if len(ranges) != len(self.materials) or any(int(state.body[start]) != k for k, (start, _) in enumerate(ranges)):
+            raise ValueError(f"BodyMaterials of {len(self.materials)} bodies needs the bodies one after the other "
+                             f"(body 0, 1, ...); the state has {len(ranges)} runs of body indices")
+        return [(material, start, stop) for material, (start, stop) in zip(self.materials, ranges)]
+
+    def initialise(self, state):
+        for material, start, stop in self._parts(state):
+            material.initialise(_sub_state(state, start, stop))
+
+    def update(self, state, kinematics, dt):
+        for index, (material, start, stop) in enumerate(self._parts(state)):
+            material.update(_sub_state(state, start, stop), _sub_kinematics(kinematics, index, start, stop), dt)
+
+    def deposit_heat(self, state, specific_heat):
+        for material, start, stop in self._parts(state):
+            material.deposit_heat(_sub_state(state, start, stop), specific_heat[start:stop])
+
+    def energy_terms(self, state):
+        terms: dict[str, float] = {}
+        for material, start, stop in self._parts(state):
+            for name, value in material.energy_terms(_sub_state(state, start, stop)).items():
+                terms[name] = terms.get(name, 0.0) + value
+        return terms
+
+
+def _sub_kinematics(kinematics, index, start, stop):
+    """Body ``index``'s part of ``kinematics`` (views), kept in its scratch so that each body's
+    material reuses its own work arrays from step to step."""
+    if kinematics is None:
+        return None
+    key = ("body", index, start, stop)
+    part = kinematics.scratch.get(key)
+    if part is None:
+        part = kinematics.scratch[key] = Kinematics(
+            velocity_gradient=kinematics.velocity_gradient[start:stop],
+            full_velocity_gradient=kinematics.full_velocity_gradient[start:stop],
+            divergence=kinematics.divergence[start:stop], on_axis=kinematics.on_axis[start:stop])
+    return part

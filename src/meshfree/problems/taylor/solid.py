@@ -1,0 +1,84 @@
+"""The Taylor rod in 3-D (docs/taylor-3d.md): its measures from the particles' positions, and
+one run of a scene file beside the axisymmetric rod at the same spacing.
+
+The rod's axis is the line X = Y = 0 along Z, the anvil the plane Z = 0, as in the scene
+``examples/scenes/taylor_test7_3d.toml`` (a quarter of the rod, X, Y >= 0, with planes of
+symmetry at X = 0 and Y = 0). The radius of a particle is ``hypot(X, Y)``.
+
+The impact-face diameter of a 3-D rod depends on the direction it is measured in: a cubic
+lattice spreads more along its axes than between them, and the rim of a rod cut from it is a
+staircase. `measures` gives it both ways: the largest diameter (``impact_face_diameter_mm``,
+over every direction, as the axisymmetric measure is over its one), and the mean over ten
+directions 0-90 degrees of the largest radius in each (``impact_face_diameter_mean_mm``, as
+a caliper turned round the rod would average it).
+"""
+
+from __future__ import annotations
+
+import time as clock
+
+import numpy as np
+
+__all__ = ["measures", "DIRECTIONS", "run_scene", "run_figures"]
+
+#: The directions [degrees from X] of the azimuthal mean of the face diameter, and the half
+#: width of the sector of each.
+DIRECTIONS = np.arange(0.0, 91.0, 10.0)
+SECTOR = 5.0
+
+
+def _radius_axial(position):
+    if position.shape[1] == 3:
+        return np.hypot(position[:, 0], position[:, 1]), position[:, 2]
+    return position[:, 0], position[:, 1]
+
+
+def measures(position, initial_position) -> dict:
+    """L_f (the rod's extent along Z), the largest diameter of the end that started in the
+    lower half of the rod and, in 3-D, its mean over `DIRECTIONS` (module docstring), in mm.
+    ``position`` is (n, 3), or (n, 2) (R, Z) for an axisymmetric rod (whose two diameters are
+    the same)."""
+    radius, axial = _radius_axial(position)
+    _, initial_axial = _radius_axial(initial_position)
+    lower = initial_axial <= 0.5 * (initial_axial.min() + initial_axial.max())
+    largest = float(2e3 * radius[lower].max())
+    result = {"final_length_mm": float(1e3 * np.ptp(axial)), "impact_face_diameter_mm": largest,
+              "impact_face_diameter_mean_mm": largest}
+    if position.shape[1] == 3:
+        angle = np.degrees(np.arctan2(position[:, 1], position[:, 0]))
+        per_direction = []
+        for direction in DIRECTIONS:
+            chosen = lower & (np.abs(angle - direction) <= SECTOR)
+            if chosen.any():
+                per_direction.append(float(2e3 * radius[chosen].max()))
+        result["impact_face_diameter_mean_mm"] = float(np.mean(per_direction))
+        result["impact_face_diameter_by_direction_mm"] = per_direction
+    return result
+
+
+def run_scene(document: dict, name: str, *, progress: bool = False) -> dict:
+    """Build the scene ``document`` (`meshfree.scenes.build_scene`), run it to its stop
+    criterion (or its end time), and return its measures with the particle count, the steps,
+    the wall time [s], particle-steps per second and the energy account's error."""
+    from ...scenes import build_scene
+
+    scene = build_scene(document, name=name)
+    simulation = scene.simulation
+    initial = np.array(simulation.state.position)
+    start = clock.perf_counter()
+    simulation.run(scene.end_time, progress=progress, stop_when=scene.stop_when())
+    wall = clock.perf_counter() - start
+    state = simulation.state
+    account = simulation.energy_account()
+    return {
+        **measures(state.position, initial), **run_figures(state, wall),
+        "energy_error": float(account["error"]), "reference_updates": len(simulation.workspace.reference_updates),
+        "final_position": state.position, "initial_position": initial,
+    }
+
+
+def run_figures(state, wall: float) -> dict:
+    """The particle count, the steps, the end time [us], the wall time [s] and particle-steps
+    per second of a run that took ``wall`` seconds to reach ``state``."""
+    return {"particles": int(state.particle_count), "steps": int(state.step), "end_time_us": float(state.time * 1e6),
+            "wall_seconds": wall, "particle_steps_per_second": state.particle_count * state.step / wall}

@@ -1,0 +1,185 @@
+"""Several bodies in one simulation (`meshfree.bodies`) and the contact between them
+(`meshfree.contacts.BodyContact`): bodies are combined field by field, their reference pairs
+stay within a body, the Hertz contact conserves momentum exactly and keeps bodies apart."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import meshfree as mf
+from meshfree.bodies import Body, body_ranges, combine_bodies
+from meshfree.contacts import BodyContact, Hertz
+from meshfree.formulations import VariationalSolid
+from meshfree.setups import box_lattice
+
+SPACING = 0.5e-3
+
+
+def _material():
+    return mf.materials.JohnsonCook.low_strength_4340_steel()
+
+
+def _block(lower, upper, speed, dim=2, material=None):
+    material = material or _material()
+    points, volumes, _ = box_lattice(lower, upper, SPACING)
+    velocity = np.zeros_like(points)
+    velocity[:, -1] = speed
+    return {"position": points, "velocity": velocity, "mass": 7830.0 * volumes, "density": 7830.0,
+            "smoothing_length": 1.5 * SPACING, **material.internal_fields}
+
+
+def _two_blocks(speed=100.0, dim=2, gap=SPACING, contact=True, formulation=None):
+    """Two blocks one above the other, their faces ``gap`` apart, moving toward each other."""
+    material = _material()
+    width = [3e-3] * (dim - 1)
+    upper = _block([0.0] * (dim - 1) + [0.5 * gap], width + [0.5 * gap + 3e-3], -speed, dim, material)
+    lower = _block([0.0] * (dim - 1) + [-0.5 * gap - 3e-3], width + [-0.5 * gap], speed, dim, material)
+    bodies = [Body(name="upper", material=material, initial=upper), Body(name="lower", material=material, initial=lower)]
+    boundaries = [BodyContact(normal=Hertz(modulus=115e9))] if contact else []
+    return mf.Simulation(bodies=bodies, geometry=mf.geometry.Planar(dimension=dim),
+                         basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+                         formulation=formulation or VariationalSolid(reference_update=None), boundaries=boundaries)
+
+
+def test_bodies_are_combined_body_after_body_with_their_index():
+    simulation = _two_blocks()
+    state = simulation.state
+    ranges = body_ranges(state.body)
+    assert len(ranges) == 2 and ranges[0][0] == 0 and ranges[1][1] == state.particle_count
+    upper = slice(*ranges[0])
+    assert np.all(state.position[upper, 1] > 0.0) and np.all(state.velocity[upper, 1] == -100.0)
+
+
+def test_the_reference_pairs_of_a_particle_are_of_its_own_body():
+    """Two blocks one spacing apart are within each other's supports (h = 1.5 spacings), yet
+    no pair joins them: each is at rest in its own basis (F = I), and neither feels the other
+    but through the contact."""
+    work = _two_blocks().workspace
+    owner = np.repeat(np.arange(work.real_count), np.diff(work.row_bounds[:, [0, -1]], axis=1)[:, 0].astype(np.int64))
+    assert np.array_equal(work.body[owner], work.body[work.neighbour])
+    apart = _two_blocks(contact=False)
+    apart.run(4e-6, progress=False)
+    # Without a contact the blocks pass into each other: bodies meet only through contacts.
+    state = apart.state
+    assert state.position[state.body == 0, 1].min() < state.position[state.body == 1, 1].max()
+
+
+def test_bodies_of_unlike_fields_are_refused_by_name():
+    material = _material()
+    initial = _block([0.0, 0.0], [1e-3, 1e-3], 0.0)
+    gas = mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=5.0 / 3.0))
+    with pytest.raises(ValueError, match="same internal fields"):
+        combine_bodies([Body(name="a", material=material, initial=initial), Body(name="b", material=gas, initial=initial)])
+    fewer = {key: value for key, value in initial.items() if key != "velocity"}
+    with pytest.raises(ValueError, match="they differ in \\['velocity'\\]"):
+        combine_bodies([Body(name="a", material=material, initial=initial), Body(name="b", material=material, initial=fewer)])
+    with pytest.raises(ValueError, match="names must differ"):
+        combine_bodies([Body(name="a", material=material, initial=initial)] * 2)
+
+
+def test_each_body_is_updated_by_its_own_material():
+    """Two blocks of two yield stresses squeezed alike by one velocity field, one step (whose length both bodies set alike): each
+    takes the stress of its own material, as it does alone (to 1e-9: each material sees views
+    of its own particles; the second block's offset position changes the round-off of its
+    differences). A body updated by the other's material differs by its yield stress."""
+    soft = mf.materials.JohnsonCook.low_strength_4340_steel(yield_stress=0.3e9)
+    hard = mf.materials.JohnsonCook.low_strength_4340_steel(yield_stress=1.5e9)
+    first = _block([0.0, 0.0], [2e-3, 2e-3], 0.0, material=soft)
+    second = _block([0.0, 3e-3], [2e-3, 5e-3], 0.0, material=hard)
+    for initial in (first, second):  # the same squeeze of each: U_Y = -2e5/s (Y - Y_bottom)
+        height = initial["position"][:, 1] - initial["position"][:, 1].min()
+        initial["velocity"] = np.column_stack([np.zeros_like(height), -2e5 * height])
+    geometry = mf.geometry.Planar(dimension=2)
+    basis = mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian())
+    both = mf.Simulation(bodies=[Body(name="soft", material=soft, initial=first),
+                                 Body(name="hard", material=hard, initial=second)],
+                         geometry=geometry, basis=basis, formulation=VariationalSolid(reference_update=None))
+    assert isinstance(both.material, mf.bodies.BodyMaterials)
+    both.run(1.0, max_steps=1, progress=False)
+    alone = []
+    for material, initial in ((soft, first), (hard, second)):
+        simulation = mf.Simulation(initial=initial, geometry=geometry, basis=basis, material=material,
+                                   formulation=VariationalSolid(reference_update=None))
+        simulation.run(1.0, max_steps=1, progress=False)
+        assert simulation.state.time == pytest.approx(both.state.time, rel=1e-12)  # the same steps
+        alone.append(simulation.state)
+    count = alone[0].particle_count
+    np.testing.assert_allclose(both.state.plastic_strain[:count], alone[0].plastic_strain, rtol=1e-9)
+    np.testing.assert_allclose(both.state.deviatoric_stress[count:], alone[1].deviatoric_stress, rtol=1e-9,
+                               atol=1e-9 * np.abs(alone[1].deviatoric_stress).max())
+    assert alone[0].plastic_strain.max() > alone[1].plastic_strain.max()
+
+
+def test_a_formulation_that_would_join_bodies_is_refused():
+    with pytest.raises(mf.ConfigurationError, match="does not keep bodies apart"):
+        _two_blocks(formulation=mf.formulations.UpdatedLagrangian())
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000), dim=st.sampled_from([1, 2, 3]))
+def test_the_hertz_contact_conserves_momentum_exactly(seed, dim):
+    """Random positions of two interpenetrating clouds: the contact forces sum to zero (to
+    round-off of their magnitude) along every axis, and their moment about the origin too."""
+    rng = np.random.default_rng(seed)
+    n = 60
+    position = rng.uniform(0.0, 2e-3, (n, dim))
+    body = (np.arange(n) >= n // 2).astype(float)
+    radius = np.full(n, 0.3e-3)
+    mass = rng.uniform(1e-6, 2e-6, n)
+    state = mf.particles.ParticleState.allocate({"position", "mass", "density", "body", "contact_radius"},
+                                               particle_count=n, dim=dim)
+    state.fill({"position": position, "mass": mass, "density": 7830.0, "body": body, "contact_radius": radius})
+    acceleration = np.zeros((n, dim))
+    BodyContact(normal=Hertz(modulus=115e9)).add_acceleration(state, acceleration)
+    force = mass[:, None] * acceleration
+    scale = np.abs(force).sum()
+    assert scale > 0.0
+    assert np.all(np.abs(force.sum(axis=0)) < 1e-12 * scale)
+    if dim == 3:
+        moment = np.cross(position, force).sum(axis=0)
+        assert np.all(np.abs(moment) < 1e-12 * scale * 2e-3)
+
+
+def test_the_hertz_force_is_the_gradient_of_its_potential():
+    """Two particles of different bodies: the force equals minus the derivative of the
+    energy term with respect to their distance (central difference, 1e-6 relative)."""
+    contact = BodyContact(normal=Hertz(modulus=115e9))
+    def state_at(distance):
+        state = mf.particles.ParticleState.allocate({"position", "mass", "density", "body", "contact_radius"},
+                                                   particle_count=2, dim=3)
+        state.fill({"position": np.array([[0.0, 0.0, 0.0], [0.0, 0.0, distance]]), "mass": 1.0, "density": 7830.0,
+                    "body": np.array([0.0, 1.0]), "contact_radius": 0.25e-3})
+        return state
+    distance, step = 0.4e-3, 1e-9
+    state = state_at(distance)
+    acceleration = np.zeros((2, 3))
+    contact.add_acceleration(state, acceleration)
+    derivative = (contact.energy_terms(state_at(distance + step))["body contact"]
+                  - contact.energy_terms(state_at(distance - step))["body contact"]) / (2 * step)
+    assert acceleration[1, 2] == pytest.approx(-derivative, rel=1e-6)
+    assert acceleration[1, 2] > 0.0 and acceleration[0, 2] == -acceleration[1, 2]
+
+
+@pytest.mark.parametrize("speed", [50.0, 200.0])
+def test_two_blocks_meeting_head_on_do_not_interpenetrate_and_keep_their_momentum(speed):
+    """Two 2-D blocks meet at +-``speed``: through the impact no particle of one passes the
+    other's face layer, momentum stays zero to round-off, and the energy account (with the
+    contact's stored energy) closes within 1 %. (The mirror symmetry of the two blocks is not
+    kept to round-off: differences of the sums' order grow through the yield at the face's
+    corners, to 0.6 % of a spacing at 200 m/s in 4 us.)"""
+    simulation = _two_blocks(speed=speed)
+    state = simulation.state
+    upper = state.body == 0
+    deepest, stored = [], []
+    for _ in range(16):
+        simulation.run(state.time + 0.25e-6, progress=False)
+        deepest.append(state.position[upper, 1].min() - state.position[~upper, 1].max())
+        stored.append(simulation.energy_account()["body contact"])
+    assert max(stored) > 0.0  # they have met
+    assert min(deepest) > 0.0  # the faces never cross
+    momentum = (state.mass[:, None] * state.velocity).sum(axis=0)
+    assert np.all(np.abs(momentum) < 1e-12 * (state.mass * np.abs(state.velocity[:, 1])).sum())
+    assert abs(simulation.energy_account()["error"]) < 0.01
