@@ -14,59 +14,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import time as clock
 from pathlib import Path
 
-import numpy as np
-
-from meshfree.problems.flyer_plate import HugoniotMaterial, impedance_match, plateau
-from meshfree.scenes import load_scene
+from meshfree.problems.flyer_plate import WINDOW, run
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "scenes" / "flyer_plate_1d.toml"
-#: The stretch of the target behind the shock that is measured [m]: past the first 1 mm (the
-#: contact's start-up) and 1 mm short of where the shock is at the end time.
-WINDOW = (1e-3, 4e-3)
-
-
-def run(spacing: float | None = None) -> dict:
-    overrides = {}
-    if spacing is not None:
-        overrides = {"bodies.0.spacing": spacing, "bodies.1.spacing": spacing,
-                     "bodies.0.upper": [-0.5 * spacing], "bodies.0.lower": [-4e-3 - 0.5 * spacing],
-                     "bodies.1.lower": [0.5 * spacing], "bodies.1.upper": [12e-3 + 0.5 * spacing]}
-    scene = load_scene(SCENE, overrides=overrides)
-    simulation = scene.simulation
-    state = simulation.state
-    speed = float(state.velocity[state.body == 0, 0][0])
-    start = clock.perf_counter()
-    simulation.run(scene.end_time, progress=False)
-    wall = clock.perf_counter() - start
-    flyer, target = (HugoniotMaterial.from_solid(material) for material in simulation.material.materials)
-    match = impedance_match(flyer, target, speed)
-    hydrodynamic = impedance_match(flyer, target, speed, hydrodynamic=True)
-    stress = state.deviatoric_stress[:, 0, 0] - state.pressure
-    x = state.position[:, 0]
-    in_target = state.body == 1
-    measured = plateau(x[in_target], stress[in_target], *WINDOW)
-    window = in_target & (x >= WINDOW[0]) & (x <= WINDOW[1])
-    return {
-        "impact_speed": speed, "match": match, "hydrodynamic_match": hydrodynamic, "plateau": measured,
-        "plateau_relative_to_match": measured["mean"] / match["stress"] - 1.0,
-        "particle_speed": float(state.velocity[window, 0].mean()),
-        "particle_speed_relative_to_match": float(state.velocity[window, 0].mean()) / match["particle_speed"] - 1.0,
-        "energy_error": float(simulation.energy_account()["error"]), "particles": int(state.particle_count),
-        "steps": int(state.step), "wall_seconds": wall, "position": x, "stress": -stress, "body": np.array(state.body),
-    }
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--spacing", type=float, default=None, help="particle spacing [m] (default the scene's)")
     parser.add_argument("--output", type=Path, default=ROOT / "benchmarks" / "flyer_plate.json")
     parser.add_argument("--figure", type=Path, default=ROOT / "docs" / "figures" / "flyer_plate.png")
     arguments = parser.parse_args()
-    result = run(arguments.spacing)
+    result = run(SCENE, spacing=arguments.spacing)
     match, measured = result["match"], result["plateau"]
     print(f"flyer plate: {result['particles']} particles, {result['steps']} steps in {result['wall_seconds']:.2f} s, "
           f"energy error {100 * result['energy_error']:+.3f} %")

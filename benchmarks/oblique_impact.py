@@ -13,14 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import time as clock
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from meshfree.problems.taylor.solid import run_figures
-from meshfree.scenes import build_scene
+from meshfree.problems.taylor.solid import run_document, run_figures
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "scenes" / "oblique_impact_3d.toml"
@@ -32,13 +30,8 @@ def run(particles: int, progress: bool = False) -> dict:
     document["body"]["particles"] = particles
     document["body"]["material_file"] = str((SCENE.parent / document["body"]["material_file"]).resolve())
     document.pop("output", None)
-    scene = build_scene(document, name=SCENE.name)
-    simulation = scene.simulation
+    simulation, initial, wall = run_document(document, SCENE.name, progress=progress)
     state = simulation.state
-    initial = np.array(state.position)
-    start = clock.perf_counter()
-    simulation.run(scene.end_time, progress=progress, stop_when=scene.stop_when())
-    wall = clock.perf_counter() - start
     position = state.position
     low = position[:, 2] < 2e-3  # the footprint: within 2 mm of the anvil
     top = int(np.argmax(initial[:, 2]))

@@ -14,14 +14,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import time as clock
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from meshfree.problems.taylor.solid import measures, run_figures, run_scene
-from meshfree.scenes import build_scene
+from meshfree.problems.taylor.solid import run_rod_on_rod, run_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "examples" / "scenes"
@@ -44,25 +42,7 @@ def rod_on_rod(particles: int, progress: bool = False) -> dict:
     document = _material_paths(_read("rod_on_rod_3d.toml"))
     for body in document["bodies"]:
         body["particles"] = 2 * particles - 1
-    scene = build_scene(document, name="rod_on_rod_3d.toml")
-    simulation = scene.simulation
-    state = simulation.state
-    initial = np.array(state.position)
-    start = clock.perf_counter()
-    simulation.run(scene.end_time, progress=progress, stop_when=scene.stop_when())
-    wall = clock.perf_counter() - start
-    upper, lower = state.body == 0, state.body == 1
-    flipped = state.position[lower] * [1.0, 1.0, -1.0]
-    result = {
-        "upper rod": measures(state.position[upper], initial[upper]),
-        "lower rod": measures(flipped, initial[lower] * [1.0, 1.0, -1.0]),
-        "interface_drift_mm": float(1e3 * 0.5 * (state.position[upper, 2].min() + state.position[lower, 2].max())),
-        "momentum_z": float((state.mass * state.velocity[:, 2]).sum()),
-        "momentum_scale": float((state.mass * np.abs(state.velocity[:, 2])).sum()),
-        "energy": simulation.energy_account(), **run_figures(state, wall),
-        "final_position": state.position, "body": np.array(state.body),
-    }
-    return result
+    return run_rod_on_rod(document, "rod_on_rod_3d.toml", progress=progress)
 
 
 def rod_on_anvil(particles: int, progress: bool = False) -> dict:
@@ -97,7 +77,7 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, axes = plt.subplots(figsize=(9, 4))
+    figure, axes = plt.subplots(figsize=(9, 4.5))
     position = pair["final_position"]
     radius = np.hypot(position[:, 0], position[:, 1])
     axes.scatter(position[:, 2] * 1e3, radius * 1e3, s=1, c=np.where(pair["body"] == 0, "tab:blue", "tab:green"),
@@ -107,9 +87,12 @@ def main() -> None:
                  label="one rod on a smooth rigid anvil")
     axes.set_xlabel("Z [mm]")
     axes.set_ylabel("radius hypot(X, Y) [mm]")
+    axes.set_xlim(-12.0, 12.0)
+    axes.set_ylim(0.0, 7.0)
     axes.set_aspect("equal")
-    axes.legend(loc="upper right", markerscale=6)
-    axes.set_title(f"rod on rod at +-181 m/s: L_f {upper:.2f} mm against {anvil['final_length_mm']:.2f} mm on the anvil")
+    axes.legend(loc="upper left", markerscale=6, fontsize="small")
+    axes.set_title(f"rod on rod at +-181 m/s (the impact ends): L_f {upper:.2f} mm, on a smooth anvil "
+                   f"{anvil['final_length_mm']:.2f} mm", fontsize="medium")
     figure.tight_layout()
     figure.savefig(arguments.figure, dpi=120)
     written = {"particles_along_radius": arguments.particles, "final_length_relative_to_anvil": relative,

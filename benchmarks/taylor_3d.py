@@ -45,17 +45,19 @@ def _figure(results: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figure, (shape, directions) = plt.subplots(1, 2, figsize=(10, 4.5), gridspec_kw={"width_ratios": [2, 1]})
-    for (label, result), style in zip(results.items(), (dict(s=2, c="tab:blue"), dict(s=6, c="tab:red", marker="x"))):
+    figure, (shape, directions) = plt.subplots(1, 2, figsize=(11, 4.5), gridspec_kw={"width_ratios": [2, 1]})
+    styles = {"3-D quarter rod": dict(s=0.3, c="tab:blue", alpha=0.3), "axisymmetric": dict(s=5, c="tab:red")}
+    for label, result in results.items():
         position = result["final_position"]
         radius = np.hypot(position[:, 0], position[:, 1]) if position.shape[1] == 3 else position[:, 0]
-        axial = position[:, -1]
-        shape.scatter(axial * 1e3, radius * 1e3, label=f"{label} ({result['particles']} particles)", **style)
+        near = position[:, -1] < 10e-3  # the deformed end
+        shape.scatter(position[near, -1] * 1e3, radius[near] * 1e3, label=f"{label} ({result['particles']} particles)",
+                      **styles[label])
     shape.set_xlabel("Z [mm]")
     shape.set_ylabel("radius [mm]  (3-D: hypot(X, Y))")
     shape.set_aspect("equal")
-    shape.legend(loc="upper right")
-    shape.set_title("test 7, final shape")
+    shape.legend(loc="upper right", markerscale=4, fontsize="small")
+    shape.set_title("test 7, the deformed end at the stop")
     solid = results["3-D quarter rod"]
     directions.plot(np.arange(0, 91, 10)[: len(solid["impact_face_diameter_by_direction_mm"])],
                     solid["impact_face_diameter_by_direction_mm"], "o-", label="3-D, by direction")

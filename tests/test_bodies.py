@@ -183,3 +183,22 @@ def test_two_blocks_meeting_head_on_do_not_interpenetrate_and_keep_their_momentu
     momentum = (state.mass[:, None] * state.velocity).sum(axis=0)
     assert np.all(np.abs(momentum) < 1e-12 * (state.mass * np.abs(state.velocity[:, 1])).sum())
     assert abs(simulation.energy_account()["error"]) < 0.01
+
+
+def test_every_body_is_in_one_vtk_series_named(tmp_path):
+    """The series of a two-body scene holds every particle, with the body index and one array
+    per body named after it."""
+    import meshio
+
+    from meshfree.output import VTKSeries
+
+    simulation = _two_blocks()
+    series = VTKSeries(tmp_path, every=1e-6)
+    simulation.run(0.2e-6, progress=False, callbacks=[series])
+    series.close(simulation)
+    mesh = meshio.read(sorted(tmp_path.glob("*.vtu"))[-1])
+    assert mesh.points.shape[0] == simulation.state.particle_count
+    upper = mesh.point_data["body: upper"]
+    assert upper.sum() == (simulation.state.body == 0).sum()
+    np.testing.assert_array_equal(upper + mesh.point_data["body: lower"], 1.0)
+    np.testing.assert_array_equal(mesh.point_data["body"], simulation.state.body)

@@ -5,7 +5,9 @@ The files are written with meshio, a small pure-Python package that writes and r
 VTK XML formats (and many others) without the multi-hundred-megabyte VTK library; users can
 read the series back with the same package (``meshio.read``). Each particle is a vertex cell
 and every state field is point data: scalars as they are, vectors with three components
-(zero-padded in 1-D and 2-D), tensors as nine components in row order.
+(zero-padded in 1-D and 2-D), tensors as nine components in row order. In a scene of several
+bodies (`meshfree.bodies`) every body is in the one series, with its index (``body``) and an
+array named after it (``body: <name>``, 1 on its particles) for ParaView's threshold filter.
 
 Axisymmetric bodies are computed in the meridional plane (R, Z). With ``revolve=True`` each
 particle is also written as ``segments`` copies turned about the Z axis, so that ParaView
@@ -73,6 +75,9 @@ class VTKSeries:
             raise ValueError(f"revolve=True turns an axisymmetric body about its Z axis; {geometry.name} is not one")
         self.directory.mkdir(parents=True, exist_ok=True)
         points, data = _points_and_fields(state, simulation.integrator.synchronised_velocity(state))
+        for index, body in enumerate(getattr(simulation, "bodies", ())):
+            # One array per body, named after it (1 on its particles): ParaView thresholds on it.
+            data[f"body: {body.name}"] = (state.body == index).astype(np.float64)
         if self.revolve:
             points, data = _revolved(points, data, self.segments)
         cells = [("vertex", np.arange(points.shape[0]).reshape(-1, 1))]

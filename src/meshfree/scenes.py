@@ -11,7 +11,8 @@ Top-level keys and tables::
 
     end_time = 100e-6                 # [s]; `meshfree run --end-time` overrides it
     [geometry]   kind = "axisymmetric"   (planar takes dimension = 1, 2 or 3)
-    [body]       the particles (below)
+    [body]       the particles (below), or one [[bodies]] table per body, each with a name
+                 and the keys of a [body] table (`meshfree.bodies`)
     [basis]      kind = "msph", kernel = "revised_gaussian" (or a [basis.kernel] table)
     [formulation]  kind = "variational_solid" ...
     [[boundaries]] kind = "symmetry_axis" ... (one table per boundary, in order)

@@ -61,6 +61,14 @@ Stabilisation, both deposited as heat and reported as their own lines of the ene
 - `BulkViscosity`: a viscous pressure on volumetric compression, part of sigma, so that its
   work is in the stress power; it is deposited as heat.
 
+**Dimensions and bodies.** The formulation is the same in planar geometry of 1, 2 or 3
+dimensions (the in-plane block is then D x D and there is no hoop term) and in axisymmetric
+geometry. Its loops below are unrolled by hand for 2-D; for 1-D and 3-D they are the template
+`meshfree.formulations._solid_loops`, specialised per dimension (`planar_loops`). Up to three
+mirror planes (the axis, planes of symmetry, an anvil; one normal to each axis) give the
+reference its images. With several bodies (the field ``body``, `meshfree.bodies`) the pairs
+join particles of one body only, so bodies meet only through a contact between them.
+
 The step runs in four compiled loops over the particles, each parallel and on buffers kept
 in the `SolidWorkspace` (no array of the particle count is allocated per step):
 

@@ -9,8 +9,8 @@ speed U_s, mass and momentum balance (Rankine-Hugoniot)
     eta = 1 - rho_0 / rho = u / U_s,        sigma = rho_0 U_s u = rho_0 u^2 / eta,
 
 where sigma is the compressive stress along the motion. Behind it the material's own law gives
-sigma: the pressure of its Mie-Grueneisen EOS without the thermal term (`meshfree.eos.
-MieGruneisen`, restated here from its constants, not called),
+sigma: the pressure of its Mie-Grueneisen EOS without the thermal term
+(`meshfree.eos.MieGruneisen`, restated here from its constants, not called),
 
     P(eta) = rho_0 c_0^2 eta (1 - Gamma_0 eta / 2) / (1 - s eta)^2,
 
@@ -30,10 +30,16 @@ Gamma_0 = 0 limit), for reference.
 
 from __future__ import annotations
 
+import time as clock
+
 import numpy as np
 from scipy.optimize import brentq
 
-__all__ = ["shock_stress", "impedance_match", "HugoniotMaterial", "plateau"]
+__all__ = ["shock_stress", "impedance_match", "HugoniotMaterial", "plateau", "run", "WINDOW"]
+
+#: The stretch of the target behind the shock that `run` measures [m]: past its first 1 mm (the
+#: contact's start-up) and short of where the shock is at the scene's end time (5.6 mm).
+WINDOW = (1e-3, 4e-3)
 
 
 class HugoniotMaterial:
@@ -95,3 +101,43 @@ def plateau(position, stress, start, stop) -> dict:
     values = -np.asarray(stress)[inside]
     return {"mean": float(values.mean()), "lowest": float(values.min()), "highest": float(values.max()),
             "particles": int(inside.sum())}
+
+
+def run(scene_path, *, spacing: float | None = None) -> dict:
+    """Run the flyer-plate scene at ``scene_path`` (``examples/scenes/flyer_plate_1d.toml``:
+    a flyer, body 0, on a target, body 1, both starting half a spacing from X = 0) to its end
+    time, with both plates at ``spacing`` [m] if given, and measure the stress plateau over
+    `WINDOW` of the target and its particle speed against the impedance match."""
+    from ..scenes import load_scene
+
+    overrides = {}
+    if spacing is not None:
+        scene = load_scene(scene_path)
+        (flyer_lower,), (target_upper,) = scene.source["bodies"][0]["lower"], scene.source["bodies"][1]["upper"]
+        old = scene.source["bodies"][0]["spacing"]
+        overrides = {"bodies.0.spacing": spacing, "bodies.1.spacing": spacing,
+                     "bodies.0.lower": [flyer_lower + 0.5 * old - 0.5 * spacing], "bodies.0.upper": [-0.5 * spacing],
+                     "bodies.1.lower": [0.5 * spacing], "bodies.1.upper": [target_upper - 0.5 * old + 0.5 * spacing]}
+    scene = load_scene(scene_path, overrides=overrides)
+    simulation = scene.simulation
+    state = simulation.state
+    speed = float(state.velocity[state.body == 0, 0][0])
+    start = clock.perf_counter()
+    simulation.run(scene.end_time, progress=False)
+    wall = clock.perf_counter() - start
+    flyer, target = (HugoniotMaterial.from_solid(material) for material in simulation.material.materials)
+    match = impedance_match(flyer, target, speed)
+    stress = state.deviatoric_stress[:, 0, 0] - state.pressure
+    x = state.position[:, 0]
+    in_target = state.body == 1
+    measured = plateau(x[in_target], stress[in_target], *WINDOW)
+    window = in_target & (x >= WINDOW[0]) & (x <= WINDOW[1])
+    particle_speed = float(state.velocity[window, 0].mean())
+    return {
+        "impact_speed": speed, "match": match,
+        "hydrodynamic_match": impedance_match(flyer, target, speed, hydrodynamic=True), "plateau": measured,
+        "plateau_relative_to_match": measured["mean"] / match["stress"] - 1.0, "particle_speed": particle_speed,
+        "particle_speed_relative_to_match": particle_speed / match["particle_speed"] - 1.0,
+        "energy_error": float(simulation.energy_account()["error"]), "particles": int(state.particle_count),
+        "steps": int(state.step), "wall_seconds": wall, "position": x, "stress": -stress, "body": np.array(state.body),
+    }

@@ -19,7 +19,7 @@ import time as clock
 
 import numpy as np
 
-__all__ = ["measures", "DIRECTIONS", "run_scene", "run_figures"]
+__all__ = ["measures", "DIRECTIONS", "run_document", "run_scene", "run_figures", "run_rod_on_rod"]
 
 #: The directions [degrees from X] of the azimuthal mean of the face diameter, and the half
 #: width of the sector of each.
@@ -60,14 +60,7 @@ def run_scene(document: dict, name: str, *, progress: bool = False) -> dict:
     """Build the scene ``document`` (`meshfree.scenes.build_scene`), run it to its stop
     criterion (or its end time), and return its measures with the particle count, the steps,
     the wall time [s], particle-steps per second and the energy account's error."""
-    from ...scenes import build_scene
-
-    scene = build_scene(document, name=name)
-    simulation = scene.simulation
-    initial = np.array(simulation.state.position)
-    start = clock.perf_counter()
-    simulation.run(scene.end_time, progress=progress, stop_when=scene.stop_when())
-    wall = clock.perf_counter() - start
+    simulation, initial, wall = run_document(document, name, progress=progress)
     state = simulation.state
     account = simulation.energy_account()
     return {
@@ -77,8 +70,45 @@ def run_scene(document: dict, name: str, *, progress: bool = False) -> dict:
     }
 
 
+def run_document(document: dict, name: str, *, progress: bool = False):
+    """Build the scene ``document`` (`meshfree.scenes.build_scene`) and run it to its stop
+    criterion, or its end time; returns the simulation, the initial positions and the wall
+    time of the run [s]."""
+    from ...scenes import build_scene
+
+    scene = build_scene(document, name=name)
+    simulation = scene.simulation
+    initial = np.array(simulation.state.position)
+    start = clock.perf_counter()
+    simulation.run(scene.end_time, progress=progress, stop_when=scene.stop_when())
+    return simulation, initial, clock.perf_counter() - start
+
+
 def run_figures(state, wall: float) -> dict:
     """The particle count, the steps, the end time [us], the wall time [s] and particle-steps
     per second of a run that took ``wall`` seconds to reach ``state``."""
     return {"particles": int(state.particle_count), "steps": int(state.step), "end_time_us": float(state.time * 1e6),
             "wall_seconds": wall, "particle_steps_per_second": state.particle_count * state.step / wall}
+
+
+def run_rod_on_rod(document: dict, name: str, *, progress: bool = False) -> dict:
+    """Build and run the rod-on-rod scene ``document`` (``examples/scenes/rod_on_rod_3d.toml``:
+    body 0 above Z = 0 moving down, body 1 below moving up) to its stop criterion (or its end
+    time); return each rod's measures (the lower one seen mirrored, so that its measures are
+    those of a rod on Z = 0), the drift of the interface (the mean of the two faces' extreme
+    Z) and the gap between them (negative where one has passed into the other), the momentum
+    along Z against the sum of |m U_Z|, the energy account and the run's figures."""
+    simulation, initial, wall = run_document(document, name, progress=progress)
+    state = simulation.state
+    upper, lower = state.body == 0, state.body == 1
+    mirror = np.array([1.0, 1.0, -1.0])
+    return {
+        "upper rod": measures(state.position[upper], initial[upper]),
+        "lower rod": measures(state.position[lower] * mirror, initial[lower] * mirror),
+        "interface_drift_mm": float(1e3 * 0.5 * (state.position[upper, 2].min() + state.position[lower, 2].max())),
+        "face_gap_mm": float(1e3 * (state.position[upper, 2].min() - state.position[lower, 2].max())),
+        "momentum_z": float((state.mass * state.velocity[:, 2]).sum()),
+        "momentum_scale": float((state.mass * np.abs(state.velocity[:, 2])).sum()),
+        "energy": simulation.energy_account(), **run_figures(state, wall),
+        "final_position": state.position, "body": np.array(state.body),
+    }
