@@ -102,7 +102,9 @@ def test_a_coarse_rod_on_rod_impact_is_the_rod_on_a_smooth_anvil_for_ten_microse
     assert 37.97 - upper > 1.0
     assert upper == pytest.approx(anvil["final_length_mm"], rel=0.005)
     assert lower == pytest.approx(upper, rel=0.001)
-    assert pair["face_gap_mm"] > 0.0  # no particle of one rod has passed the other's face
+    # No particle of one rod has passed into the other: the contact keeps them apart by more
+    # than a quarter of a spacing (R / 4 at 5 radial).
+    assert pair["closest_approach_mm"] > 0.25 * 3.7975 / 4
     assert abs(pair["momentum_z"]) < 1e-12 * pair["momentum_scale"]
     assert abs(pair["energy"]["error"]) < 0.01 and pair["energy"]["body contact"] > 0.0
 
@@ -119,7 +121,7 @@ def test_rod_on_rod_gives_the_length_of_test_7_on_a_smooth_anvil():
     assert pair["upper rod"]["final_length_mm"] == pytest.approx(anvil["final_length_mm"], rel=0.01)
     assert pair["lower rod"]["final_length_mm"] == pytest.approx(anvil["final_length_mm"], rel=0.01)
     assert abs(pair["energy"]["error"]) < 0.01
-    assert pair["face_gap_mm"] > 0.0
+    assert pair["closest_approach_mm"] > 0.25 * 3.7975 / 7  # a quarter of a spacing
     assert abs(pair["momentum_z"]) < 1e-12 * pair["momentum_scale"]
 
 

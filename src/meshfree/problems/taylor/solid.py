@@ -96,8 +96,10 @@ def run_rod_on_rod(document: dict, name: str, *, progress: bool = False) -> dict
     body 0 above Z = 0 moving down, body 1 below moving up) to its stop criterion (or its end
     time); return each rod's measures (the lower one seen mirrored, so that its measures are
     those of a rod on Z = 0), the drift of the interface (the mean of the two faces' extreme
-    Z) and the gap between them (negative where one has passed into the other), the momentum
-    along Z against the sum of |m U_Z|, the energy account and the run's figures."""
+    Z), the closest approach of two particles of different rods (a fraction of a spacing where
+    the contact holds them apart; near zero where one rod's particles have passed into the
+    other), the momentum along Z against the sum of |m U_Z|, the energy account and the run's
+    figures."""
     simulation, initial, wall = run_document(document, name, progress=progress)
     state = simulation.state
     upper, lower = state.body == 0, state.body == 1
@@ -106,9 +108,17 @@ def run_rod_on_rod(document: dict, name: str, *, progress: bool = False) -> dict
         "upper rod": measures(state.position[upper], initial[upper]),
         "lower rod": measures(state.position[lower] * mirror, initial[lower] * mirror),
         "interface_drift_mm": float(1e3 * 0.5 * (state.position[upper, 2].min() + state.position[lower, 2].max())),
-        "face_gap_mm": float(1e3 * (state.position[upper, 2].min() - state.position[lower, 2].max())),
+        "closest_approach_mm": _closest_approach(state.position[upper], state.position[lower]) * 1e3,
         "momentum_z": float((state.mass * state.velocity[:, 2]).sum()),
         "momentum_scale": float((state.mass * np.abs(state.velocity[:, 2])).sum()),
         "energy": simulation.energy_account(), **run_figures(state, wall),
         "final_position": state.position, "body": np.array(state.body),
     }
+
+
+def _closest_approach(first, second) -> float:
+    """The smallest distance [m] between a point of ``first`` and a point of ``second``."""
+    from scipy.spatial import cKDTree
+
+    distance, _ = cKDTree(second).query(first)
+    return float(distance.min())
