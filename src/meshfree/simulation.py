@@ -76,6 +76,11 @@ class Simulation:
         total-Lagrangian formulation the initial positions, density and smoothing length are
         the reference ones, from which density and smoothing length follow at every step.
     geometry, basis, material : the coordinates, the basis builder and the constitutive model.
+    bodies : instead of ``initial`` and ``material``, several `meshfree.bodies.Body` (each
+        with its name, material and initial fields), held body after body in one state with
+        their index in the field ``body``; the formulation must keep bodies apart (its
+        ``accepts`` names ``body``), and they meet through a contact between bodies
+        (`meshfree.contacts.BodyContact`).
     formulation : how the step is made (`meshfree.formulations`); default
         ``UpdatedLagrangian()``, the paper's scheme with mass, momentum and energy balance.
     boundaries : boundary conditions, applied in order.

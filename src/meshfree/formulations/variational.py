@@ -92,9 +92,9 @@ from ..dissipation import BulkViscosity, HourglassViscosity, bulk_viscous_pressu
 from ..geometry import Geometry
 from ..integrators import kinetic_energy
 from ..materials import Kinematics, Material
-from .base import Formulation, Workspace
 from ..specialise import specialised
 from ._solid_loops import record_width
+from .base import Formulation, Workspace
 from .reference import MAX_PLANES, part_tables, reference_pairs
 
 __all__ = ["VariationalSolid", "SolidWorkspace", "ReferenceNotAtRest", "REFERENCE_TOLERANCE", "planar_loops"]
