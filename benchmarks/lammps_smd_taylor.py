@@ -39,7 +39,6 @@ import subprocess
 import sys
 import tempfile
 import time as clock
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -132,19 +131,13 @@ def run_lammps(spacing: float, output: Path) -> None:
 
 
 def run_meshfree(across: int) -> dict:
-    from meshfree.problems.taylor.solid import run_scene
+    from meshfree.problems.taylor.solid import run_scene, scene_document
 
-    path = ROOT / "examples" / "scenes" / "taylor_test7_3d.toml"
-    with path.open("rb") as handle:
-        document = tomllib.load(handle)
-    body = document["body"]
-    body.update(lower=[-RADIUS, -RADIUS, 0.0], particles=across,
-                material_file=str((path.parent / body["material_file"]).resolve()))
+    document = scene_document(ROOT / "examples" / "scenes" / "taylor_test7_3d.toml", particles=across,
+                              end_time=END_TIME)
+    document["body"]["lower"] = [-RADIUS, -RADIUS, 0.0]
     document["boundaries"] = [table for table in document["boundaries"] if table["kind"] == "rigid_anvil"]
     document["boundaries"][0]["friction"] = 0.0
-    document["end_time"] = END_TIME
-    document.pop("stop", None)
-    document.pop("output", None)
     return run_scene(document, "taylor_test7_3d.toml, whole rod", progress=True)
 
 

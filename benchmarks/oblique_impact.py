@@ -13,23 +13,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from meshfree.problems.taylor.solid import run_document, run_figures
+from meshfree.problems.taylor.solid import run_document, run_figures, scene_document
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "scenes" / "oblique_impact_3d.toml"
 
 
 def run(particles: int, progress: bool = False) -> dict:
-    with SCENE.open("rb") as handle:
-        document = tomllib.load(handle)
-    document["body"]["particles"] = particles
-    document["body"]["material_file"] = str((SCENE.parent / document["body"]["material_file"]).resolve())
-    document.pop("output", None)
+    document = scene_document(SCENE, particles=particles)
     simulation, initial, wall = run_document(document, SCENE.name, progress=progress)
     state = simulation.state
     position = state.position

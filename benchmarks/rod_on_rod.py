@@ -14,40 +14,24 @@ from __future__ import annotations
 
 import argparse
 import json
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from meshfree.problems.taylor.solid import run_rod_on_rod, run_scene
+from meshfree.problems.taylor.solid import run_rod_on_rod, run_scene, scene_document
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "examples" / "scenes"
 
 
-def _read(name):
-    with (SCENES / name).open("rb") as handle:
-        return tomllib.load(handle)
-
-
-def _material_paths(document):
-    for table in document.get("bodies", [document.get("body")]):
-        table["material_file"] = str((SCENES / table["material_file"]).resolve())
-    document.pop("output", None)
-    return document
-
-
 def rod_on_rod(particles: int, progress: bool = False) -> dict:
     """The two rods, ``particles`` along a radius (2 particles - 1 across the diameter)."""
-    document = _material_paths(_read("rod_on_rod_3d.toml"))
-    for body in document["bodies"]:
-        body["particles"] = 2 * particles - 1
+    document = scene_document(SCENES / "rod_on_rod_3d.toml", particles=2 * particles - 1)
     return run_rod_on_rod(document, "rod_on_rod_3d.toml", progress=progress)
 
 
 def rod_on_anvil(particles: int, progress: bool = False) -> dict:
-    document = _material_paths(_read("taylor_test7_3d.toml"))
-    document["body"]["particles"] = particles
+    document = scene_document(SCENES / "taylor_test7_3d.toml", particles=particles)
     document["boundaries"][2]["friction"] = 0.0
     return run_scene(document, "taylor_test7_3d.toml", progress=progress)
 

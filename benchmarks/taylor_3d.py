@@ -15,28 +15,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from meshfree.problems.taylor.solid import run_scene
+from meshfree.problems.taylor.solid import run_scene, scene_document
 from meshfree.scenes import build_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = {"3-D quarter rod": "taylor_test7_3d.toml", "axisymmetric": "taylor_test7.toml"}
 SHOWN = ("final_length_mm", "impact_face_diameter_mm", "impact_face_diameter_mean_mm", "energy_error", "particles",
          "steps", "wall_seconds", "particle_steps_per_second", "reference_updates")
-
-
-def _document(file_name: str, particles: int) -> dict:
-    path = ROOT / "examples" / "scenes" / file_name
-    with path.open("rb") as handle:
-        document = tomllib.load(handle)
-    document["body"]["particles"] = particles
-    document["body"]["material_file"] = str((path.parent / document["body"]["material_file"]).resolve())
-    document.pop("output", None)
-    return document
 
 
 def _figure(results: dict, path: Path) -> None:
@@ -78,7 +67,7 @@ def main() -> None:
     arguments = parser.parse_args()
     results = {}
     for label, file_name in SCENES.items():
-        document = _document(file_name, arguments.particles)
+        document = scene_document(ROOT / "examples" / "scenes" / file_name, particles=arguments.particles)
         build_scene(document, name=file_name).simulation.run(1.0, max_steps=3, progress=False)  # compile
         results[label] = run_scene(document, file_name)
         print(f"{label}: " + ", ".join(f"{key} {results[label][key]:.6g}" for key in SHOWN))

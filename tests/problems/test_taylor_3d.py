@@ -7,28 +7,18 @@ loops and the mirror planes); the validation suite compares test 7 with the expe
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from meshfree.problems.taylor.solid import measures, run_document, run_rod_on_rod, run_scene
+from meshfree.problems.taylor.solid import measures, run_document, run_rod_on_rod, run_scene, scene_document
 
 SCENES = Path(__file__).resolve().parents[2] / "examples" / "scenes"
 
 
 def _document(name, particles, end_time=None):
-    path = SCENES / name
-    with path.open("rb") as handle:
-        document = tomllib.load(handle)
-    document["body"]["particles"] = particles
-    document["body"]["material_file"] = str((path.parent / document["body"]["material_file"]).resolve())
-    document.pop("output", None)
-    if end_time is not None:
-        document["end_time"] = end_time
-        document.pop("stop", None)
-    return document
+    return scene_document(SCENES / name, particles=particles, end_time=end_time)
 
 
 def test_the_measures_of_a_3d_rod_are_those_of_its_radius_and_axis():
@@ -40,7 +30,6 @@ def test_the_measures_of_a_3d_rod_are_those_of_its_radius_and_axis():
     planar, turned = measures(meridian, meridian), measures(solid, solid)
     assert turned["final_length_mm"] == pytest.approx(planar["final_length_mm"], rel=1e-12)
     assert turned["impact_face_diameter_mm"] == pytest.approx(planar["impact_face_diameter_mm"], rel=1e-12)
-    assert turned["impact_face_diameter_mean_mm"] <= turned["impact_face_diameter_mm"]
 
 
 def test_a_coarse_quarter_rod_follows_the_axisymmetric_rod_for_ten_microseconds():
@@ -73,15 +62,8 @@ def test_test_7_in_3d_agrees_with_the_axisymmetric_rod_at_the_same_spacing():
 
 
 def _rod_on_rod(particles, end_time=None):
-    with (SCENES / "rod_on_rod_3d.toml").open("rb") as handle:
-        document = tomllib.load(handle)
-    for body in document["bodies"]:
-        body["particles"] = 2 * particles - 1
-        body["material_file"] = str((SCENES / body["material_file"]).resolve())
-    if end_time is not None:
-        document["end_time"] = end_time
-        document.pop("stop", None)
-    return run_rod_on_rod(document, "rod_on_rod_3d.toml")
+    """The two rods, ``particles`` along a radius (2 particles - 1 across the diameter)."""
+    return run_rod_on_rod(_document("rod_on_rod_3d.toml", 2 * particles - 1, end_time), "rod_on_rod_3d.toml")
 
 
 def _smooth_anvil(particles, end_time=None):

@@ -19,7 +19,7 @@ import time as clock
 
 import numpy as np
 
-__all__ = ["measures", "DIRECTIONS", "run_document", "run_scene", "run_figures", "run_rod_on_rod"]
+__all__ = ["measures", "DIRECTIONS", "scene_document", "run_document", "run_scene", "run_figures", "run_rod_on_rod"]
 
 #: The directions [degrees from X] of the azimuthal mean of the face diameter, and the half
 #: width of the sector of each.
@@ -68,6 +68,29 @@ def run_scene(document: dict, name: str, *, progress: bool = False) -> dict:
         "energy_error": float(account["error"]), "reference_updates": len(simulation.workspace.reference_updates),
         "final_position": state.position, "initial_position": initial,
     }
+
+
+def scene_document(path, *, particles: int | None = None, end_time: float | None = None) -> dict:
+    """The scene file at ``path`` as a mapping for an in-process run: each body's
+    ``material_file`` made absolute (so that the mapping builds from any directory), its
+    ``[output]`` dropped, ``particles`` (if given) set in every body, and with ``end_time`` (if
+    given) that end time in place of the scene's stop criterion."""
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    with path.open("rb") as handle:
+        document = tomllib.load(handle)
+    for body in document["bodies"] if "bodies" in document else [document["body"]]:
+        if "material_file" in body:
+            body["material_file"] = str((path.parent / body["material_file"]).resolve())
+        if particles is not None:
+            body["particles"] = particles
+    document.pop("output", None)
+    if end_time is not None:
+        document["end_time"] = end_time
+        document.pop("stop", None)
+    return document
 
 
 def run_document(document: dict, name: str, *, progress: bool = False):
