@@ -6,6 +6,7 @@ functions say."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from meshfree import specialise
 
@@ -84,3 +85,22 @@ def test_a_subclass_overriding_the_numpy_method_has_no_kernel():
     assert specialise.kernel_of(Parent, "law_kernel", "law") is Parent.law_kernel
     assert specialise.kernel_of(Child, "law_kernel", "law") is None
     assert specialise.kernel_of(Grandchild, "law_kernel", "law") is Grandchild.law_kernel
+
+
+def test_a_constant_is_bound_as_a_global_of_the_generated_module(tmp_path, monkeypatch):
+    """``DIMENSION`` of the solid's template, bound to 1 and to 3: each module holds its value
+    as a global (so numba folds it), the two are cached apart, and each computes in its own
+    dimension (the determinant of a diagonal F is the product of its D entries)."""
+    monkeypatch.setenv("MESHFREE_CACHE_DIR", str(tmp_path))
+    specialise.specialised.cache_clear()
+    one = specialise.specialised("meshfree.formulations._solid_loops", (("DIMENSION", 1),))
+    three = specialise.specialised("meshfree.formulations._solid_loops", (("DIMENSION", 3),))
+    assert (one.DIMENSION, three.DIMENSION) == (1, 3)
+    assert one.__name__ != three.__name__ and one.CACHE and three.CACHE
+    texts = sorted(path.read_text() for path in (tmp_path / "specialised").glob("*.py"))
+    assert sum("\nDIMENSION = 1\n" in text for text in texts) == 1
+    assert sum("\nDIMENSION = 3\n" in text for text in texts) == 1
+    F = np.diag([2.0, 3.0, 5.0])
+    assert one.principal_stretches(F[:1, :1].ravel(), 0) == (2.0, 2.0)
+    smallest, largest = three.principal_stretches(F.ravel(), 0)
+    assert (smallest, largest) == (pytest.approx(2.0), pytest.approx(5.0))

@@ -6,7 +6,11 @@ floats (its parameters); `Kernel.shape` works the same way. A formulation writes
 once, as a *template*: the source of a module whose functions call the kernels by fixed
 global names (``eos_state``, ``flow_stress``, ...). `specialised` writes, for each
 combination of kernels, a module that binds those names to the components' functions and
-then holds the template's source, compiles it with numba, and caches it:
+then holds the template's source, compiles it with numba, and caches it. A name may also be
+bound to a constant (an int, float or bool, e.g. ``DIMENSION = 3``): numba reads a module's
+global as a compile-time constant, so a branch on it is removed and a loop over it has a
+fixed trip count, inside parallel loops too (a function returning the constant is a call
+there, and its branches stay). The generated module is cached:
 
 - in this process, by the kernels' identity (`functools.cache`);
 - on disk, by numba's cache, next to the generated file under `cache_directory`. The file's
@@ -100,12 +104,19 @@ def _source(function) -> str:
         return repr(function.__code__.co_code) + repr(function.__code__.co_consts)
 
 
+def _is_constant(value) -> bool:
+    return isinstance(value, (bool, int, float))
+
+
 @functools.cache
 def specialised(template: str, kernels: tuple[tuple[str, object], ...]):
     """The template module ``template`` (a dotted name) compiled with ``kernels`` (pairs of
-    global name and plain scalar function) bound to its free names; returns the module."""
+    global name and plain scalar function, or constant) bound to its free names; returns the
+    module."""
     template_module = importlib.import_module(template)
     template_source = inspect.getsource(template_module)
+    constants = [(name, value) for name, value in kernels if _is_constant(value)]
+    kernels = tuple((name, function) for name, function in kernels if not _is_constant(function))
     imports = [(name, _importable(function)) for name, function in kernels]
     digest = hashlib.sha256()
     digest.update(numba.__version__.encode())
@@ -115,12 +126,16 @@ def specialised(template: str, kernels: tuple[tuple[str, object], ...]):
     for (name, function), where in zip(kernels, imports):
         digest.update(f"{name}={where}".encode())
         digest.update(_source(function).encode())
+    for name, value in constants:
+        digest.update(f"{name}={value!r}".encode())
     cacheable = all(where is not None for _, where in imports)
-    described = ", ".join(f"{name} = {where[0]}:{where[1]}" if where else f"{name} = (in-process)"
-                          for name, where in imports)
+    described = ", ".join([f"{name} = {value!r}" for name, value in constants]
+                          + [f"{name} = {where[0]}:{where[1]}" if where else f"{name} = (in-process)"
+                             for name, where in imports])
     lines = [f'"""{template} specialised for {described}."""',
              "import functools as _functools", "import importlib as _importlib", "import numba as _numba",
              f"CACHE = {cacheable}"]
+    lines += [f"{name} = {value!r}" for name, value in constants]
     for name, where in imports:
         if where is None:
             function = f"_KERNELS[{name!r}]"

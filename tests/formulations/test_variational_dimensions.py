@@ -155,7 +155,7 @@ def test_principal_stretches_are_the_extreme_singular_values_of_f(entries):
     F = np.eye(3) + np.reshape(entries, (3, 3))
     if abs(np.linalg.det(F)) < 1e-3:
         return
-    smallest, largest = planar_loops(3).principal_stretches(F)
+    smallest, largest = planar_loops(3).principal_stretches(F.ravel(), 0)
     singular = np.linalg.svd(F, compute_uv=False)
     # The trigonometric solution loses half the digits at a repeated eigenvalue (arccos near
     # +-1): 1e-9 measured, ample for the time step and the update threshold it sets.

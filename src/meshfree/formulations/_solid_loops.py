@@ -1,12 +1,13 @@
 """Template (`meshfree.specialise`) of the variational solid's step in planar geometry of any
 dimension (`meshfree.formulations.variational`, whose module docstring gives the equations).
 
-Its free name ``dimension`` is a function that returns the number of coordinates D (1, 2 or
-3), bound for each D: the loops over the coordinates then have a fixed trip count, which the
-compiler unrolls, and the small per-particle tensors live in arrays of fixed size. The hand-
-unrolled loops of `meshfree.formulations.variational` serve 2-D planar and axisymmetric
-geometry (the presets, whose answers they keep to the bit); these serve 1-D and 3-D, and 2-D
-planar for the test that the two agree.
+Its free name ``DIMENSION`` is the number of coordinates D (1, 2 or 3), bound as a constant
+for each D: the branches on D are removed at compilation, the loops over the coordinates
+have a fixed trip count, which the compiler unrolls, and a particle's small tensors live in
+one local array of fixed size (`kinematics` says how that keeps them in registers). The hand-unrolled loops of
+`meshfree.formulations.variational` serve 2-D planar and axisymmetric geometry (the presets,
+whose answers they keep to the bit); these serve 1-D and 3-D, and 2-D planar for the test
+that the two agree.
 
 A particle's record for the force gather (`weighted_stress`) is, in this order,
 ``RECORD_FIELDS``: V0 P (+ the hourglass term), D x D row-major; c Fdot, D x D; c (Fdot X - v),
@@ -29,58 +30,61 @@ def record_width(dim: int) -> int:
 
 
 @numba.njit(cache=CACHE, inline="always")
-def _determinant(f):
-    D = dimension()  # noqa: F821 (bound by specialise)
+def _determinant(f, at):
+    """det F, F_ab = f[at + a D + b]."""
+    D = DIMENSION  # noqa: F821 (bound by specialise)
     if D == 1:
-        return f[0, 0]
+        return f[at]
     if D == 2:
-        return f[0, 0] * f[1, 1] - f[0, 1] * f[1, 0]
-    return (f[0, 0] * (f[1, 1] * f[2, 2] - f[1, 2] * f[2, 1]) - f[0, 1] * (f[1, 0] * f[2, 2] - f[1, 2] * f[2, 0])
-            + f[0, 2] * (f[1, 0] * f[2, 1] - f[1, 1] * f[2, 0]))
+        return f[at] * f[at + D + 1] - f[at + 1] * f[at + D]
+    return (f[at] * (f[at + D + 1] * f[at + 2 * D + 2] - f[at + D + 2] * f[at + 2 * D + 1])
+            - f[at + 1] * (f[at + D] * f[at + 2 * D + 2] - f[at + D + 2] * f[at + 2 * D])
+            + f[at + 2] * (f[at + D] * f[at + 2 * D + 1] - f[at + D + 1] * f[at + 2 * D]))
 
 
 @numba.njit(cache=CACHE, inline="always")
-def _inverse(f, det, out):
-    """out = f^-1 (adjugate over the determinant)."""
-    D = dimension()  # noqa: F821
+def _inverse(f, at, det, out, to):
+    """F^-1 into out[to + a D + b] (adjugate over the determinant)."""
+    D = DIMENSION  # noqa: F821
     inv = 1.0 / det
     if D == 1:
-        out[0, 0] = inv
+        out[to] = inv
     elif D == 2:
-        out[0, 0], out[0, 1], out[1, 0], out[1, 1] = f[1, 1] * inv, -f[0, 1] * inv, -f[1, 0] * inv, f[0, 0] * inv
+        out[to], out[to + 1] = f[at + D + 1] * inv, -f[at + 1] * inv
+        out[to + D], out[to + D + 1] = -f[at + D] * inv, f[at] * inv
     else:
-        out[0, 0] = (f[1, 1] * f[2, 2] - f[1, 2] * f[2, 1]) * inv
-        out[0, 1] = (f[0, 2] * f[2, 1] - f[0, 1] * f[2, 2]) * inv
-        out[0, 2] = (f[0, 1] * f[1, 2] - f[0, 2] * f[1, 1]) * inv
-        out[1, 0] = (f[1, 2] * f[2, 0] - f[1, 0] * f[2, 2]) * inv
-        out[1, 1] = (f[0, 0] * f[2, 2] - f[0, 2] * f[2, 0]) * inv
-        out[1, 2] = (f[0, 2] * f[1, 0] - f[0, 0] * f[1, 2]) * inv
-        out[2, 0] = (f[1, 0] * f[2, 1] - f[1, 1] * f[2, 0]) * inv
-        out[2, 1] = (f[0, 1] * f[2, 0] - f[0, 0] * f[2, 1]) * inv
-        out[2, 2] = (f[0, 0] * f[1, 1] - f[0, 1] * f[1, 0]) * inv
+        out[to] = (f[at + D + 1] * f[at + 2 * D + 2] - f[at + D + 2] * f[at + 2 * D + 1]) * inv
+        out[to + 1] = (f[at + 2] * f[at + 2 * D + 1] - f[at + 1] * f[at + 2 * D + 2]) * inv
+        out[to + 2] = (f[at + 1] * f[at + D + 2] - f[at + 2] * f[at + D + 1]) * inv
+        out[to + D] = (f[at + D + 2] * f[at + 2 * D] - f[at + D] * f[at + 2 * D + 2]) * inv
+        out[to + D + 1] = (f[at] * f[at + 2 * D + 2] - f[at + 2] * f[at + 2 * D]) * inv
+        out[to + D + 2] = (f[at + 2] * f[at + D] - f[at] * f[at + D + 2]) * inv
+        out[to + 2 * D] = (f[at + D] * f[at + 2 * D + 1] - f[at + D + 1] * f[at + 2 * D]) * inv
+        out[to + 2 * D + 1] = (f[at + 1] * f[at + 2 * D] - f[at] * f[at + 2 * D + 1]) * inv
+        out[to + 2 * D + 2] = (f[at] * f[at + D + 1] - f[at + 1] * f[at + D]) * inv
 
 
 @numba.njit(cache=CACHE, inline="always")
-def principal_stretches(f):
-    """(smallest, largest) singular value of F: the square roots of the extreme eigenvalues of
-    C = F^T F, in 3-D by the trigonometric solution of its characteristic cubic (Smith 1961,
-    Commun. ACM 4:168), to about 1e-9 relative where two eigenvalues coincide (the arccos of a
+def principal_stretches(f, at):
+    """(smallest, largest) singular value of F, F_ab = f[at + a D + b]: the square roots of
+    the extreme eigenvalues of C = F^T F, in 3-D by the trigonometric solution of its
+    characteristic cubic (Smith 1961, Commun. ACM 4:168), to about 1e-9 relative where two eigenvalues coincide (the arccos of a
     value near +-1), to round-off elsewhere."""
-    D = dimension()  # noqa: F821
+    D = DIMENSION  # noqa: F821
     if D == 1:
-        return abs(f[0, 0]), abs(f[0, 0])
+        return abs(f[at]), abs(f[at])
     if D == 2:
-        a2 = f[0, 0] * f[0, 0] + f[1, 0] * f[1, 0]
-        b2 = f[0, 1] * f[0, 1] + f[1, 1] * f[1, 1]
-        c2 = f[0, 0] * f[0, 1] + f[1, 0] * f[1, 1]
+        a2 = f[at] * f[at] + f[at + D] * f[at + D]
+        b2 = f[at + 1] * f[at + 1] + f[at + D + 1] * f[at + D + 1]
+        c2 = f[at] * f[at + 1] + f[at + D] * f[at + D + 1]
         root = np.sqrt(0.25 * (a2 - b2) ** 2 + c2 * c2)
         return np.sqrt(max(0.5 * (a2 + b2) - root, 0.0)), np.sqrt(0.5 * (a2 + b2) + root)
-    c00 = f[0, 0] * f[0, 0] + f[1, 0] * f[1, 0] + f[2, 0] * f[2, 0]
-    c11 = f[0, 1] * f[0, 1] + f[1, 1] * f[1, 1] + f[2, 1] * f[2, 1]
-    c22 = f[0, 2] * f[0, 2] + f[1, 2] * f[1, 2] + f[2, 2] * f[2, 2]
-    c01 = f[0, 0] * f[0, 1] + f[1, 0] * f[1, 1] + f[2, 0] * f[2, 1]
-    c02 = f[0, 0] * f[0, 2] + f[1, 0] * f[1, 2] + f[2, 0] * f[2, 2]
-    c12 = f[0, 1] * f[0, 2] + f[1, 1] * f[1, 2] + f[2, 1] * f[2, 2]
+    c00 = f[at] * f[at] + f[at + D] * f[at + D] + f[at + 2 * D] * f[at + 2 * D]
+    c11 = f[at + 1] * f[at + 1] + f[at + D + 1] * f[at + D + 1] + f[at + 2 * D + 1] * f[at + 2 * D + 1]
+    c22 = f[at + 2] * f[at + 2] + f[at + D + 2] * f[at + D + 2] + f[at + 2 * D + 2] * f[at + 2 * D + 2]
+    c01 = f[at] * f[at + 1] + f[at + D] * f[at + D + 1] + f[at + 2 * D] * f[at + 2 * D + 1]
+    c02 = f[at] * f[at + 2] + f[at + D] * f[at + D + 2] + f[at + 2 * D] * f[at + 2 * D + 2]
+    c12 = f[at + 1] * f[at + 2] + f[at + D + 1] * f[at + D + 2] + f[at + 2 * D + 1] * f[at + 2 * D + 2]
     mean = (c00 + c11 + c22) / 3.0
     off = c01 * c01 + c02 * c02 + c12 * c12
     spread = ((c00 - mean) ** 2 + (c11 - mean) ** 2 + (c22 - mean) ** 2 + 2.0 * off) / 6.0
@@ -101,20 +105,20 @@ def principal_stretches(f):
 def deformation_gradient(position, bounds, neighbour, pair_weights, sign, shift, F_out):
     """F_i = sum_k (x_k - x_i) (x) G_ik over the pairs, an image in part p at
     sign[p] x_k + shift[p] (`meshfree.formulations.reference`)."""
-    D = dimension()  # noqa: F821
+    D = DIMENSION  # noqa: F821
     parts = bounds.shape[1] - 1
     for i in numba.prange(position.shape[0]):
-        f = np.zeros((D, D))
+        f = np.zeros(D * D)  # one local array (`kinematics` says why)
         for part in range(parts):
             for p in range(bounds[i, part], bounds[i, part + 1]):
                 k = neighbour[p]
                 for a in range(D):
                     dx = sign[part, a] * position[k, a] + shift[part, a] - position[i, a]
                     for b in range(D):
-                        f[a, b] += dx * pair_weights[b, p]
+                        f[a * D + b] += dx * pair_weights[b, p]
         for a in range(D):
             for b in range(D):
-                F_out[i, a, b] = f[a, b]
+                F_out[i, a, b] = f[a * D + b]
 
 
 @numba.njit(cache=CACHE, parallel=True, fastmath={"contract"})
@@ -126,18 +130,28 @@ def kinematics(velocity, dt, bounds, neighbour, pair_weights, sign, reference_mo
     rho_0 / J, h_0 and the stable length times the smallest principal stretch and, with
     ``hourglass``, the sums of the hourglass errors (as the 2-D ``_kinematics`` of
     `meshfree.formulations.variational`, which states the expansion). Returns the count of
-    folded particles (det F <= 0) and the principal stretch farthest from 1 as a ratio <= 1."""
-    D = dimension()  # noqa: F821
+    folded particles (det F <= 0) and the principal stretch farthest from 1 as a ratio <= 1.
+
+    A particle's small tensors live in one local array, indexed by offsets computed inside
+    the loop, with scalar temporaries: then they stay in registers. A second local array, or
+    offsets set outside the loop (which reach the loop's compiled body as variables), keep
+    them in memory, and the loop takes up to twice as long (measured in 2-D).
+    """
+    D = DIMENSION  # noqa: F821
     n = velocity.shape[0]
     parts = bounds.shape[1] - 1
     count = 0
     least = 1.0
     for i in numba.prange(n):
+        # The local layout: Fdot, A = sum w dv (x) X (D x D each), B = sum w dv (D),
+        # C = sum w |dv|^2, the particle's velocity and a part's signs (D each), F, F^-1.
+        rate, moment, total, square = 0, D * D, 2 * D * D, 2 * D * D + D
+        own, signs, f, g = 2 * D * D + D + 1, 2 * D * D + 2 * D + 1, 2 * D * D + 3 * D + 1, 3 * D * D + 3 * D + 1
+        for a in range(3):
+            for b in range(3):
+                L_out[i, a, b] = 0.0
+        folded[i] = False
         if bounds[i, 0] == bounds[i, parts]:
-            folded[i] = False
-            for a in range(3):
-                for b in range(3):
-                    L_out[i, a, b] = 0.0
             for a in range(D):
                 sum_out[i, a] = 0.0
                 for b in range(D):
@@ -146,76 +160,72 @@ def kinematics(velocity, dt, bounds, neighbour, pair_weights, sign, reference_mo
             divergence_out[i] = 0.0
             power_out[i] = 0.0
             continue
-        d = np.zeros((D, D))
-        A = np.zeros((D, D))
-        B = np.zeros(D)
-        dv = np.empty(D)
-        c_sum = 0.0
+        local = np.zeros(4 * D * D + 3 * D + 1)
+        for a in range(D):
+            local[own + a] = velocity[i, a]
         for part in range(parts):
+            for a in range(D):
+                local[signs + a] = sign[part, a]
             for p in range(bounds[i, part], bounds[i, part + 1]):
                 k = neighbour[p]
+                w = pair_weights[D, p]
                 for a in range(D):
-                    dv[a] = sign[part, a] * velocity[k, a] - velocity[i, a]
-                for a in range(D):
+                    dv = local[signs + a] * velocity[k, a] - local[own + a]
                     for b in range(D):
-                        d[a, b] += dv[a] * pair_weights[b, p]
-                if hourglass:
-                    w = pair_weights[D, p]
-                    for a in range(D):
+                        local[rate + a * D + b] += dv * pair_weights[b, p]
+                    if hourglass:
                         for b in range(D):
-                            A[a, b] += dv[a] * pair_weights[D + 1 + b, p]
-                        B[a] += w * dv[a]
-                        c_sum += w * dv[a] * dv[a]
-        f = np.empty((D, D))
+                            local[moment + a * D + b] += dv * pair_weights[D + 1 + b, p]
+                        local[total + a] += w * dv
+                        local[square] += w * dv * dv
         for a in range(D):
             for b in range(D):
-                f[a, b] = F[i, a, b] + dt * d[a, b]
-                F[i, a, b] = f[a, b]
-        det = _determinant(f)
-        folded[i] = False
+                value = F[i, a, b] + dt * local[rate + a * D + b]
+                F[i, a, b] = value
+                local[f + a * D + b] = value
+        det = _determinant(local, f)
         if not det > 0.0:
+            # Folded: F is kept, and the rest is computed with F = I, Fdot = 0, so that
+            # nothing downstream divides by zero before the run stops.
             folded[i] = True
             count += 1
+            det = 1.0
             for a in range(D):
                 for b in range(D):
-                    f[a, b] = 1.0 if a == b else 0.0
-                    d[a, b] = 0.0
-            det = 1.0
-        g = np.empty((D, D))
-        _inverse(f, det, g)
+                    local[rate + a * D + b] = 0.0
+                    local[f + a * D + b] = 1.0 if a == b else 0.0
+        _inverse(local, f, det, local, g)
         J_out[i] = det
         density_out[i] = rho0[i] / det
-        for a in range(3):
-            for b in range(3):
-                L_out[i, a, b] = 0.0
         trace = 0.0
         for a in range(D):
             for b in range(D):
-                Finv_out[i, a, b] = g[a, b]
-                Fdot_out[i, a, b] = d[a, b]
+                Fdot_out[i, a, b] = local[rate + a * D + b]
+                Finv_out[i, a, b] = local[g + a * D + b]
                 value = 0.0
                 for c in range(D):
-                    value += d[a, c] * g[c, b]
+                    value += local[rate + a * D + c] * local[g + c * D + b]
                 L_out[i, a, b] = value
-            trace += L_out[i, a, a]
+                if a == b:
+                    trace += value
         divergence_out[i] = trace
-        smallest, largest = principal_stretches(f)
+        smallest, largest = principal_stretches(local, f)
         h_out[i] = h0[i] * smallest
         stable_out[i] = stable0[i] * smallest
         least = min(least, min(smallest, 1.0 / largest))
-        if hourglass:
-            power = c_sum
-            for a in range(D):
-                value = -B[a]
-                for b in range(D):
-                    value += d[a, b] * reference_sum[i, b]
-                    dm = 0.0
+        power = 0.0
+        for a in range(D):
+            value = 0.0
+            for b in range(D):
+                dm = 0.0
+                if hourglass:
+                    value += local[rate + a * D + b] * reference_sum[i, b]
                     for c in range(D):
-                        dm += d[a, c] * reference_moment[i, c, b]
-                    moment_out[i, a, b] = dm - A[a, b]
-                    power += d[a, b] * dm - 2.0 * d[a, b] * A[a, b]
-                sum_out[i, a] = value
-            power_out[i] = power
+                        dm += local[rate + a * D + c] * reference_moment[i, c, b]
+                    power += local[rate + a * D + b] * (dm - 2.0 * local[moment + a * D + b])
+                moment_out[i, a, b] = dm - local[moment + a * D + b]
+            sum_out[i, a] = value - local[total + a]
+        power_out[i] = power + local[square]
     return count, least
 
 
@@ -225,7 +235,7 @@ def weighted_stress(deviatoric, pressure, viscous_pressure, Finv, J, V0, X0, hou
     """Per particle, the record the force gather reads (module docstring): V0 P (P = J sigma
     F^-T, sigma with the pressure P + q, its D x D block) plus c sum_k w_ik e_ik (x) X_ik;
     c Fdot; c (Fdot X - v); c. A detached particle (no pairs) has none."""
-    D = dimension()  # noqa: F821
+    D = DIMENSION  # noqa: F821
     parts = bounds.shape[1] - 1
     for i in numba.prange(Finv.shape[0]):
         if bounds[i, 0] == bounds[i, parts]:
@@ -259,66 +269,61 @@ def gather_forces(velocity, reference_position, bounds, transpose_owner, transpo
     """a_k = f_k / m_k over the transposed pairs, the owner seeing k directly or through an
     image S X_k + t (the 2-D ``_gather_forces`` of `meshfree.formulations.variational` derives
     the sums): per part, f_k += S [-sum (V0 P G)] + (S A S) X_k + S A t - v_k sum w c
-    - S sum w c (Fdot X - v), with A = sum w c Fdot; then - c_k sum_j w_kj e_kj."""
-    D = dimension()  # noqa: F821
+    - S sum w c (Fdot X - v), with A = sum w c Fdot; then - c_k sum_j w_kj e_kj. The sums
+    live in one local array (as in `kinematics`, which says why)."""
+    D = DIMENSION  # noqa: F821
     parts = bounds.shape[1] - 1
     for k in numba.prange(mass.size):
-        force = np.zeros(D)
-        SAS = np.zeros((D, D))
-        offset = np.zeros(D)
-        own = np.zeros(D)
-        ps = np.empty(D)
-        A = np.empty((D, D))
-        C = np.empty(D)
+        # The accumulator's layout: over the parts, the force, S A S (D x D), S A t and S C;
+        # per part, sum V0 P G, A (D x D), C = sum w c (Fdot X - v) and sum w c.
+        force, sas, offset, own = 0, D, D + D * D, 2 * D + D * D
+        stress, rate, error, weight = 3 * D + D * D, 4 * D + D * D, 4 * D + 2 * D * D, 5 * D + 2 * D * D
+        acc = np.zeros(5 * D + 2 * D * D + 1)
         scale = 0.0
         for part in range(parts):
             start, stop = bounds[k, part], bounds[k, part + 1]
             if start == stop:
                 continue
-            for a in range(D):
-                ps[a] = 0.0
-                C[a] = 0.0
-                for b in range(D):
-                    A[a, b] = 0.0
-            b_sum = 0.0
+            for a in range(stress, weight + 1):
+                acc[a] = 0.0
             for t in range(start, stop):
                 i = transpose_owner[t]
                 for a in range(D):
                     value = 0.0
                     for b in range(D):
                         value += record[i, a * D + b] * transpose_weights[b, t]
-                    ps[a] += value
+                    acc[stress + a] += value
                 if hourglass:
                     w = transpose_weights[D, t]
                     for a in range(D):
                         for b in range(D):
-                            A[a, b] += w * record[i, D * D + a * D + b]
-                        C[a] += w * record[i, 2 * D * D + a]
-                    b_sum += w * record[i, 2 * D * D + D]
+                            acc[rate + a * D + b] += w * record[i, D * D + a * D + b]
+                        acc[error + a] += w * record[i, 2 * D * D + a]
+                    acc[weight] += w * record[i, 2 * D * D + D]
             for a in range(D):
-                force[a] -= sign[part, a] * ps[a]
+                acc[force + a] -= sign[part, a] * acc[stress + a]
             if hourglass:
                 for a in range(D):
                     value = 0.0
                     for b in range(D):
-                        SAS[a, b] += sign[part, a] * sign[part, b] * A[a, b]
-                        value += A[a, b] * shift[part, b]
-                    offset[a] += sign[part, a] * value
-                    own[a] += sign[part, a] * C[a]
-                scale += b_sum
+                        acc[sas + a * D + b] += sign[part, a] * sign[part, b] * acc[rate + a * D + b]
+                        value += acc[rate + a * D + b] * shift[part, b]
+                    acc[offset + a] += sign[part, a] * value
+                    acc[own + a] += sign[part, a] * acc[error + a]
+                scale += acc[weight]
         for a in range(D):
-            f = force[a]
+            f = acc[force + a]
             if hourglass:
                 for b in range(D):
-                    f += reference_position[k, b] * SAS[a, b]
-                f += offset[a] - velocity[k, a] * scale - own[a] - hourglass_scale[k] * hourglass_sum[k, a]
+                    f += reference_position[k, b] * acc[sas + a * D + b]
+                f += acc[offset + a] - velocity[k, a] * scale - acc[own + a] - hourglass_scale[k] * hourglass_sum[k, a]
             out[k, a] = f / mass[k]
 
 
 @numba.njit(cache=CACHE, parallel=True)
 def compose(F, previous):
     """previous <- F previous, D x D per particle."""
-    D = dimension()  # noqa: F821
+    D = DIMENSION  # noqa: F821
     for i in numba.prange(F.shape[0]):
         product = np.zeros((D, D))
         for a in range(D):

@@ -703,25 +703,12 @@ def _largest_stretch(F) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- compiled loops
-def _one():
-    return 1
-
-
-def _two():
-    return 2
-
-
-def _three():
-    return 3
-
-
-_DIMENSIONS = {1: _one, 2: _two, 3: _three}
-
-
 def planar_loops(dim: int):
     """The step's loops for planar geometry in ``dim`` dimensions: the template
     `meshfree.formulations._solid_loops` specialised for it (`meshfree.specialise`)."""
-    return specialised("meshfree.formulations._solid_loops", (("dimension", _DIMENSIONS[dim]),))
+    if dim not in (1, 2, 3):
+        raise ValueError(f"the variational solid's loops exist in 1, 2 and 3 dimensions, got {dim!r}")
+    return specialised("meshfree.formulations._solid_loops", (("DIMENSION", int(dim)),))
 
 
 @numba.njit(cache=True)
