@@ -9,9 +9,12 @@ one local array of fixed size (`kinematics` says how that keeps them in register
 whose answers they keep to the bit); these serve 1-D and 3-D, and 2-D planar for the test
 that the two agree.
 
-A particle's record for the force gather (`weighted_stress`) is, in this order,
-``RECORD_FIELDS``: V0 P (+ the hourglass term), D x D row-major; c Fdot, D x D; c (Fdot X - v),
-D; c, one. Nothing here is compiled on import.
+A particle's record for the force gather (`weighted_stress`) is a row of floats whose fields
+start at `record_offsets`: ``weighted_piola`` V0 P (+ the hourglass term), D x D row-major;
+``scaled_rate`` c Fdot, D x D; ``scaled_error`` c (Fdot X - v), D; ``scale`` c, one. (A
+structured NumPy record would name them in the array itself, but numba's parallel loops can
+lose writes made through a view of a record: numba issues #4007 and #5872.) Nothing here is
+compiled on import.
 """
 
 import numba
@@ -20,12 +23,15 @@ import numpy as np
 DEPENDS_ON = ()
 CACHE = False  # the generated module sets it
 
-#: The record's fields and their sizes for dimension D (module docstring).
-RECORD_FIELDS = (("weighted_piola", "D*D"), ("scaled_rate", "D*D"), ("scaled_error", "D"), ("scale", "1"))
+def record_offsets(dim: int) -> dict[str, int]:
+    """Where each field of a particle's record starts, in ``dim`` dimensions (module
+    docstring); the loops below compute the same offsets from D inside each loop."""
+    return {"weighted_piola": 0, "scaled_rate": dim * dim, "scaled_error": 2 * dim * dim,
+            "scale": 2 * dim * dim + dim}
 
 
 def record_width(dim: int) -> int:
-    """Columns of the record in ``dim`` dimensions: 2 D^2 + D + 1 (11 in 2-D)."""
+    """Floats in a particle's record: 2 D^2 + D + 1 (11 in 2-D)."""
     return 2 * dim * dim + dim + 1
 
 
@@ -238,6 +244,8 @@ def weighted_stress(deviatoric, pressure, viscous_pressure, Finv, J, V0, X0, hou
     D = DIMENSION  # noqa: F821
     parts = bounds.shape[1] - 1
     for i in numba.prange(Finv.shape[0]):
+        # `record_offsets`, here inside the loop so that they are constants of its body.
+        piola, rate, error, scale_at = 0, D * D, 2 * D * D, 2 * D * D + D
         if bounds[i, 0] == bounds[i, parts]:
             for column in range(record.shape[1]):
                 record[i, column] = 0.0
@@ -254,13 +262,13 @@ def weighted_stress(deviatoric, pressure, viscous_pressure, Finv, J, V0, X0, hou
                 value *= scale
                 if hourglass:
                     value += c * hourglass_moment[i, a, b]
-                record[i, a * D + b] = value
-                record[i, D * D + a * D + b] = c * Fdot[i, a, b]
-            error = -velocity[i, a]
+                record[i, piola + a * D + b] = value
+                record[i, rate + a * D + b] = c * Fdot[i, a, b]
+            velocity_error = -velocity[i, a]
             for b in range(D):
-                error += Fdot[i, a, b] * X0[i, b]
-            record[i, 2 * D * D + a] = c * error
-        record[i, 2 * D * D + D] = c
+                velocity_error += Fdot[i, a, b] * X0[i, b]
+            record[i, error + a] = c * velocity_error
+        record[i, scale_at] = c
 
 
 @numba.njit(cache=CACHE, parallel=True, fastmath={"contract"})
@@ -278,6 +286,8 @@ def gather_forces(velocity, reference_position, bounds, transpose_owner, transpo
         # per part, sum V0 P G, A (D x D), C = sum w c (Fdot X - v) and sum w c.
         force, sas, offset, own = 0, D, D + D * D, 2 * D + D * D
         stress, rate, error, weight = 3 * D + D * D, 4 * D + D * D, 4 * D + 2 * D * D, 5 * D + 2 * D * D
+        # The owners' records (`record_offsets`).
+        piola, scaled_rate, scaled_error, scale_at = 0, D * D, 2 * D * D, 2 * D * D + D
         acc = np.zeros(5 * D + 2 * D * D + 1)
         scale = 0.0
         for part in range(parts):
@@ -291,15 +301,15 @@ def gather_forces(velocity, reference_position, bounds, transpose_owner, transpo
                 for a in range(D):
                     value = 0.0
                     for b in range(D):
-                        value += record[i, a * D + b] * transpose_weights[b, t]
+                        value += record[i, piola + a * D + b] * transpose_weights[b, t]
                     acc[stress + a] += value
                 if hourglass:
                     w = transpose_weights[D, t]
                     for a in range(D):
                         for b in range(D):
-                            acc[rate + a * D + b] += w * record[i, D * D + a * D + b]
-                        acc[error + a] += w * record[i, 2 * D * D + a]
-                    acc[weight] += w * record[i, 2 * D * D + D]
+                            acc[rate + a * D + b] += w * record[i, scaled_rate + a * D + b]
+                        acc[error + a] += w * record[i, scaled_error + a]
+                    acc[weight] += w * record[i, scale_at]
             for a in range(D):
                 acc[force + a] -= sign[part, a] * acc[stress + a]
             if hourglass:

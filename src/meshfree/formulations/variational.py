@@ -93,7 +93,7 @@ from ..geometry import Geometry
 from ..integrators import kinetic_energy
 from ..materials import Kinematics, Material
 from ..specialise import specialised
-from ._solid_loops import record_width
+from ._solid_loops import record_offsets, record_width
 from .base import Formulation, Workspace
 from .reference import MAX_PLANES, part_tables, reference_pairs
 
@@ -285,8 +285,8 @@ class SolidWorkspace(Workspace):
     hourglass_sum: np.ndarray  # (n, d): sum_k w_ik e_ik
     hourglass_power: np.ndarray  # sum_k w_ik |e_ik|^2, then times V0 mu
     hourglass_scale: np.ndarray  # c_i = V0_i mu_i (zero until the first step's dissipation)
-    #: (n, 2 D^2 + D + 1), per particle: V0 P (+ hourglass), c Fdot, c (Fdot X - v), c
-    #: (`meshfree.formulations._solid_loops.RECORD_FIELDS`).
+    #: (n, 2 D^2 + D + 1), per particle: V0 P (+ hourglass), c Fdot, c (Fdot X - v), c, from
+    #: the offsets `meshfree.formulations._solid_loops.record_offsets`.
     owner_record: np.ndarray
     hoop_force: np.ndarray
     viscous_pressure: np.ndarray
@@ -703,6 +703,11 @@ def _largest_stretch(F) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- compiled loops
+# Where the fields of a 2-D record start (`_solid_loops.record_offsets`); module constants, so
+# that the compiled loops below index by constants.
+_PIOLA, _RATE, _ERROR, _SCALE = record_offsets(2).values()
+
+
 def planar_loops(dim: int):
     """The step's loops for planar geometry in ``dim`` dimensions: the template
     `meshfree.formulations._solid_loops` specialised for it (`meshfree.specialise`)."""
@@ -988,12 +993,14 @@ def _weighted_stress(deviatoric, pressure, viscous_pressure, Finv, hoop, J, V0, 
                 p00 += V0[i] * piola_hoop
             else:
                 hoop_force[i] = V0[i] * piola_hoop / X0[i, 0]
-        record[i, 0], record[i, 1], record[i, 2], record[i, 3] = p00, p01, p10, p11
+        record[i, _PIOLA], record[i, _PIOLA + 1] = p00, p01
+        record[i, _PIOLA + 2], record[i, _PIOLA + 3] = p10, p11
         D00, D01, D10, D11 = Fdot[i, 0, 0], Fdot[i, 0, 1], Fdot[i, 1, 0], Fdot[i, 1, 1]
-        record[i, 4], record[i, 5], record[i, 6], record[i, 7] = c * D00, c * D01, c * D10, c * D11
-        record[i, 8] = c * (D00 * X0[i, 0] + D01 * X0[i, 1] - velocity[i, 0])
-        record[i, 9] = c * (D10 * X0[i, 0] + D11 * X0[i, 1] - velocity[i, 1])
-        record[i, 10] = c
+        record[i, _RATE], record[i, _RATE + 1] = c * D00, c * D01
+        record[i, _RATE + 2], record[i, _RATE + 3] = c * D10, c * D11
+        record[i, _ERROR] = c * (D00 * X0[i, 0] + D01 * X0[i, 1] - velocity[i, 0])
+        record[i, _ERROR + 1] = c * (D10 * X0[i, 0] + D11 * X0[i, 1] - velocity[i, 1])
+        record[i, _SCALE] = c
 
 
 @numba.njit(cache=True, parallel=True, fastmath={"contract"})
@@ -1029,17 +1036,17 @@ def _gather_forces(velocity, reference_position, bounds, transpose_owner, transp
             for t in range(start, stop):
                 i = transpose_owner[t]
                 g0, g1 = G0[t], G1[t]
-                ps0 += record[i, 0] * g0 + record[i, 1] * g1
-                ps1 += record[i, 2] * g0 + record[i, 3] * g1
+                ps0 += record[i, _PIOLA] * g0 + record[i, _PIOLA + 1] * g1
+                ps1 += record[i, _PIOLA + 2] * g0 + record[i, _PIOLA + 3] * g1
                 if hourglass:
                     w = W[t]
-                    a00 += w * record[i, 4]
-                    a01 += w * record[i, 5]
-                    a10 += w * record[i, 6]
-                    a11 += w * record[i, 7]
-                    b += w * record[i, 10]
-                    c0 += w * record[i, 8]
-                    c1 += w * record[i, 9]
+                    a00 += w * record[i, _RATE]
+                    a01 += w * record[i, _RATE + 1]
+                    a10 += w * record[i, _RATE + 2]
+                    a11 += w * record[i, _RATE + 3]
+                    b += w * record[i, _SCALE]
+                    c0 += w * record[i, _ERROR]
+                    c1 += w * record[i, _ERROR + 1]
             stress0 += s0 * ps0
             stress1 += s1 * ps1
             if hourglass:
