@@ -148,6 +148,31 @@ def test_the_generic_loops_agree_with_the_hand_unrolled_2d_loops(seed):
     assert np.abs(generic.deviatoric_stress - unrolled.deviatoric_stress).max() < 1e-9 * stress
 
 
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_the_force_record_holds_its_fields_where_record_offsets_says(dim):
+    """After a step's force, with the hourglass viscosity on, the record's ``scale`` column is
+    each particle's c = V0 mu, its ``scaled_rate`` block c Fdot and its ``scaled_error`` c
+    (Fdot X - v): the layout the loops write is the named one (the 2-D loops take their
+    offsets from `record_offsets`, the template computes its own)."""
+    from meshfree.formulations._solid_loops import record_offsets, record_width
+
+    simulation = _box(dim, 7, hourglass=HourglassViscosity(coefficient=1.0))
+    simulation.run(1.0, max_steps=2, progress=False)
+    work, state = simulation.workspace, simulation.state
+    _acceleration(simulation)
+    record, at = work.owner_record, record_offsets(dim)
+    assert record.shape[1] == record_width(dim)
+    c = work.hourglass_scale
+    assert np.all(c > 0.0)
+    np.testing.assert_array_equal(record[:, at["scale"]], c)
+    rate = record[:, at["scaled_rate"]:at["scaled_rate"] + dim * dim].reshape(-1, dim, dim)
+    np.testing.assert_allclose(rate, c[:, None, None] * work.deformation_rate, rtol=1e-14, atol=0.0)
+    error = record[:, at["scaled_error"]:at["scaled_error"] + dim]
+    expected = c[:, None] * (np.einsum("nab,nb->na", work.deformation_rate, work.reference_position)
+                             - state.velocity)
+    np.testing.assert_allclose(error, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
 @settings(max_examples=100, deadline=None)
 @given(entries=st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9))
 def test_principal_stretches_are_the_extreme_singular_values_of_f(entries):

@@ -23,6 +23,7 @@ import numpy as np
 DEPENDS_ON = ()
 CACHE = False  # the generated module sets it
 
+
 def record_offsets(dim: int) -> dict[str, int]:
     """Where each field of a particle's record starts, in ``dim`` dimensions (module
     docstring); the loops below compute the same offsets from D inside each loop."""
