@@ -705,7 +705,8 @@ def _largest_stretch(F) -> np.ndarray:
 # ---------------------------------------------------------------------- compiled loops
 # Where the fields of a 2-D record start (`_solid_loops.record_offsets`); module constants, so
 # that the compiled loops below index by constants.
-_PIOLA, _RATE, _ERROR, _SCALE = record_offsets(2).values()
+_PIOLA, _RATE, _ERROR, _SCALE = (record_offsets(2)[name] for name in ("weighted_piola", "scaled_rate",
+                                                                 "scaled_error", "scale"))
 
 
 def planar_loops(dim: int):
