@@ -72,6 +72,25 @@ def test_a_rotated_plane_gives_the_rotated_answer(angle):
         assert turned.energy_account()[name] == pytest.approx(value, rel=1e-8, abs=1e-12), name
 
 
+@pytest.mark.parametrize("boundary", [Contact(surface=_plane(0.4)), mf.boundaries.PenaltyAnvil(axis=1, position=0.0)],
+                         ids=["tilted plane", "penalty anvil"])
+def test_the_net_force_a_contact_reports_is_the_force_it_applied(boundary):
+    """``add_acceleration`` returns the net force of its springs, which the workspace keeps
+    as ``boundary_force`` (what `AnvilImpulse` reads): it is sum m_i times the acceleration
+    the contact added, component by component, both at the last step and on a fresh array.
+    Cannot detect: a spring law wrong in both (checked against the rotated answer above)."""
+    angle = 0.4 if isinstance(boundary, Contact) else 0.0
+    simulation, _ = _block(boundary, angle=angle, steps=60)
+    state = simulation.state
+    added = np.zeros_like(state.velocity)
+    force = boundary.add_acceleration(state, added)
+    applied = state.mass @ added
+    assert np.abs(applied).max() > 0.0  # the block is on the plane
+    np.testing.assert_allclose(force, applied, rtol=1e-12, atol=1e-12 * np.abs(applied).max())
+    np.testing.assert_allclose(simulation.workspace.boundary_force, applied, rtol=1e-12,
+                               atol=1e-12 * np.abs(applied).max())
+
+
 def _momentum_along_the_plane(simulation) -> float:
     return float(np.dot(simulation.state.mass, simulation.state.velocity[:, 0]))
 

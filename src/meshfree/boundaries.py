@@ -73,8 +73,11 @@ class Boundary(Component):
         """Change the copy of the (n, 3, 3) Cauchy stress whose divergence drives the
         momentum balance (default: none)."""
 
-    def add_acceleration(self, state, acceleration) -> None:
-        """Add a boundary force over mass to ``acceleration`` (default: none)."""
+    def add_acceleration(self, state, acceleration) -> np.ndarray | None:
+        """Add a boundary force over mass to ``acceleration``, and return the net force [N,
+        one component per coordinate] it applied to the body, or None where it has none of its
+        own (default: none; a contact between bodies, whose forces are equal and opposite; a
+        mirrored anvil, whose reaction the images carry inside the internal force)."""
 
     def energy_terms(self, state) -> dict[str, float]:
         """Energy stored by the boundary [J] (default: none)."""
@@ -430,7 +433,10 @@ class PenaltyAnvil(Boundary):
         _mark_below(state.position, self.axis, self.position, state.in_contact)
 
     def add_acceleration(self, state, acceleration):
-        _add_penalty_force(state.position, state.contact_stiffness, state.mass, self.axis, self.position, acceleration)
+        force = np.zeros(state.dim)
+        force[self.axis] = _add_penalty_force(state.position, state.contact_stiffness, state.mass, self.axis,
+                                              self.position, acceleration)
+        return force
 
     def after_step(self, state, on_axis):
         self._mark(state)
@@ -502,11 +508,15 @@ def _colour_gradient(points, offsets, indices, pair_q, pair_dw, smoothing_length
 
 @numba.njit(cache=True, parallel=True)
 def _add_penalty_force(position, stiffness, mass, axis, plane, acceleration):
-    """a_axis += k g / m with the penetration g = max(plane - x_axis, 0) (`PenaltyAnvil`)."""
+    """a_axis += k g / m with the penetration g = max(plane - x_axis, 0) (`PenaltyAnvil`);
+    returns the springs' total force along ``axis`` [N]."""
+    total = 0.0
     for i in numba.prange(mass.size):
         gap = plane - position[i, axis]
         if gap > 0.0:
             acceleration[i, axis] += stiffness[i] * gap / mass[i]
+            total += stiffness[i] * gap
+    return total
 
 
 @numba.njit(cache=True)

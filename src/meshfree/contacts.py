@@ -139,8 +139,9 @@ class Contact(Boundary):
 
     def add_acceleration(self, state, acceleration):
         reaction = state.contact_reaction if self.tangential is not None else _NO_REACTION
-        _add_plane_penalty(state.position, state.contact_stiffness, state.mass, np.asarray(self.surface.normal),
-                           np.asarray(self.surface.point), acceleration, reaction)
+        normal = np.asarray(self.surface.normal)
+        return normal * _add_plane_penalty(state.position, state.contact_stiffness, state.mass, normal,
+                                           np.asarray(self.surface.point), acceleration, reaction)
 
     def apply_friction(self, state, kick, step_heat, impulse):
         """The tangential law over a kick of length ``kick`` [s]; ``step_heat`` (J/kg per
@@ -266,9 +267,10 @@ _NO_REACTION = np.empty(0)
 @numba.njit(cache=True)
 def _add_plane_penalty(position, stiffness, mass, normal, point, acceleration, reaction):
     """a_i += k_i max(-gap_i, 0) n / m_i (`Penalty`); the normal acceleration into ``reaction``
-    where it is kept (friction needs it)."""
+    where it is kept (friction needs it). Returns the springs' total force along n [N]."""
     keep = reaction.size == mass.size
     dim = normal.size
+    total = 0.0
     for i in range(mass.size):
         gap = 0.0
         for a in range(dim):
@@ -277,8 +279,10 @@ def _add_plane_penalty(position, stiffness, mass, normal, point, acceleration, r
         if keep:
             reaction[i] = push
         if push != 0.0:
+            total += push * mass[i]
             for a in range(dim):
                 acceleration[i, a] += push * normal[a]
+    return total
 
 
 @numba.njit(cache=True)

@@ -89,6 +89,15 @@ class Geometry(abc.ABC):
     #: Curved directions whose stretch is R / R_0: 0 planar, 1 cylindrical or axisymmetric
     #: (the hoop direction), 2 spherical.
     curved_directions: ClassVar[int] = 0
+    #: True where this class's curvature terms are the standard ones of `curved_directions`
+    #: k about `radial_axis` (div U = ... + k U_R / R, J = det F (R / R_0)**k, their limits on
+    #: the axis), which compiled loops may write out instead of calling the methods
+    #: (`meshfree.formulations.gas`); a subclass that overrides one of those methods below the
+    #: class that declares it does not inherit the claim (`meshfree.specialise.declared_for`).
+    standard_curvature: ClassVar[bool] = False
+    #: The methods whose arithmetic `standard_curvature` stands for.
+    CURVATURE_METHODS: ClassVar[tuple[str, ...]] = ("divergence", "_curvature_divergence", "full_velocity_gradient",
+                                                    "volume_ratio", "stress_divergence")
 
     def volume_ratio(self, deformation_gradient, points, reference_points, on_axis) -> np.ndarray:
         """J = dV / dV_0 of the motion X -> x: ``det F`` over the computational coordinates
@@ -151,6 +160,7 @@ class Planar(Geometry):
     """Cartesian coordinates in ``dimension`` = 1, 2 or 3 dimensions."""
 
     dimension: int = field(default=2, validator=validators.in_((1, 2, 3)))
+    standard_curvature: ClassVar[bool] = True
 
     @property
     def dim(self):
@@ -186,6 +196,7 @@ class _Radial(Geometry):
     between r_1 and r_2 is ``ball (r_2**k - r_1**k)``."""
 
     radial_axis: int | None = field(default=0, init=False)
+    standard_curvature: ClassVar[bool] = True
     space_dimension: ClassVar[int]
     ball: ClassVar[float]  # volume of the unit ball in k dimensions (per unit length for k = 2)
 

@@ -19,6 +19,11 @@ class Smoother(Component):
     """Relaxes fields at the end of a step; ``apply(state, derivatives)`` changes the fields
     in ``writes`` in place, with the step's `meshfree.derivatives.Derivatives`."""
 
+    #: ``(a, conserve_energy)`` where this smoother is the Shepard relaxation of the velocity
+    #: alone, ``U += a (<U> - U)`` with `ConservativeSmoothing`'s energy deposit, which
+    #: compiled steps may write out (`meshfree.formulations.gas`); None: it is not.
+    velocity_relaxation = None
+
     @abc.abstractmethod
     def apply(self, state, derivatives) -> None: ...
 
@@ -75,6 +80,10 @@ class ConservativeSmoothing(Smoother):
     def writes(self):
         energy = {"specific_energy"} if self.conserve_energy else set()
         return frozenset({*self.fields, *energy})
+
+    @property
+    def velocity_relaxation(self):
+        return (self.coefficient, self.conserve_energy) if self.fields == ("velocity",) else None
 
     def apply(self, state, derivatives):
         if self.conserve_energy:

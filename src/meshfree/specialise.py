@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["specialised", "cache_directory", "defined_by", "kernel_of", "TEMPLATE_CACHE_LINE"]
+__all__ = ["declared_for", "specialised", "cache_directory", "defined_by", "kernel_of", "TEMPLATE_CACHE_LINE"]
 
 #: The line by which a template sets ``CACHE`` for its own import (nothing of it is compiled
 #: then); the generated module sets it instead.
@@ -80,6 +80,16 @@ def kernel_of(cls: type, kernel: str, method: str):
     if method_owner is not None and method_owner is not kernel_owner and issubclass(method_owner, kernel_owner):
         return None
     return function
+
+
+def declared_for(cls: type, declaration: str, methods) -> bool:
+    """Whether ``cls`` makes the claim ``declaration`` (a true class attribute) for each of
+    its ``methods``: not where a subclass overrides one of them below the class that makes it
+    (as `kernel_of`), so that a claim written for a class's own arithmetic is not inherited by
+    a subclass that changed it."""
+    if not getattr(cls, declaration, False):
+        return False
+    return all(kernel_of(cls, declaration, method) is not None for method in methods)
 
 
 def _importable(function) -> tuple[str, str] | None:

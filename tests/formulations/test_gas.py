@@ -18,16 +18,16 @@ GEOMETRIES = {"planar": lambda: mf.geometry.Planar(dimension=1), "cylindrical": 
 
 
 def _scene(geometry="cylindrical", *, compiled=True, viscosity=True, smoothing="deposit", seed=0, particles=60,
-           material=None, balance=None, failure_directory="."):
+           material=None, balance=None, smoother=None, failure_directory="."):
     """Noh's gas with random perturbations: nearly cold, converging at about unit speed, on
     a jittered cloud; it shocks at the axis, so that the viscosity and the smoothing act."""
     rng = np.random.default_rng(seed)
-    geometry_object = GEOMETRIES[geometry]()
+    geometry_object = GEOMETRIES[geometry]() if isinstance(geometry, str) else geometry
     radius = np.linspace(0.0, 1.0, particles)
     spacing = radius[1] - radius[0]
     points = radius + 0.2 * spacing * rng.uniform(-1.0, 1.0, particles) * (radius > 0) * (radius < 1)
     velocity = np.where(radius > 0.0, -1.0 + 0.05 * rng.standard_normal(particles), 0.0)
-    smoother = {
+    smoother = smoother or {
         "deposit": mf.smoothers.ConservativeSmoothing(coefficient=0.3, fields=("velocity",), conserve_energy=True),
         "plain": mf.smoothers.ConservativeSmoothing(coefficient=0.2, fields=("velocity",)),
         None: None,
@@ -42,7 +42,7 @@ def _scene(geometry="cylindrical", *, compiled=True, viscosity=True, smoothing="
         geometry=geometry_object, basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
         material=material or mf.materials.IdealGas(),
         formulation=mf.formulations.TotalLagrangian(balance=balance, compiled=compiled),
-        boundaries=[mf.boundaries.SymmetryAxis(mirror=geometry != "planar")], smoother=smoother,
+        boundaries=[mf.boundaries.SymmetryAxis(mirror=geometry_object.curved_directions > 0)], smoother=smoother,
         failure_directory=failure_directory,
     )
 
@@ -79,6 +79,72 @@ class StiffenedGasEOS(mf.eos.EOS):
 
     def sound_speed(self, density, specific_energy):
         return np.sqrt(np.maximum(self.gamma * (self.pressure(density, specific_energy) + self.stiffness) / density, 0.0))
+
+
+@frozen(kw_only=True)
+class VelocityRelaxation(mf.smoothers.Smoother):
+    """A user's smoother, not a `ConservativeSmoothing`: the Shepard relaxation of the velocity
+    alone, written with the derivatives' average, that declares ``velocity_relaxation``."""
+
+    coefficient: float = 0.25
+    reads = frozenset({"position", "mass", "density", "smoothing_length", "velocity"})
+    writes = frozenset({"velocity"})
+
+    @property
+    def velocity_relaxation(self):
+        return (self.coefficient, False)
+
+    def apply(self, state, derivatives):
+        state.velocity += self.coefficient * (derivatives.shepard_average(state.velocity, vector=True) - state.velocity)
+
+
+@frozen(kw_only=True)
+class DampedSmoothing(mf.smoothers.ConservativeSmoothing):
+    """`ConservativeSmoothing` with its own ``apply`` below it: the relaxation it declares is
+    not its law any more."""
+
+    def apply(self, state, derivatives):
+        super().apply(state, derivatives)
+        state.velocity *= 0.999
+
+
+@frozen
+class BentPlanar(mf.geometry.Planar):
+    """A planar line with its own divergence: the standard curvature is not its arithmetic."""
+
+    def divergence(self, vector, gradient, points, on_axis):
+        return super().divergence(vector, gradient, points, on_axis) + 0.0
+
+
+@frozen
+class NamedSphere(mf.geometry.SphericalRadial):
+    """A spherical geometry that changes none of its arithmetic: it keeps the claim."""
+
+
+def test_a_users_smoother_and_geometry_run_the_compiled_step_by_contract_not_by_type():
+    """A smoother that is no `ConservativeSmoothing` but declares its ``velocity_relaxation``,
+    on a subclass of a radial geometry: the compiled step runs them and gives the generic
+    path's answer; a subclass that overrides ``apply`` or ``divergence`` is refused by name.
+    Cannot detect: a user's declaration that does not match its own numpy method (the step
+    trusts it; the comparison below is what a user would run to find out)."""
+    options = dict(geometry=NamedSphere(), smoother=VelocityRelaxation())
+    compiled, generic = _scene(**options), _scene(compiled=False, **options)
+    assert isinstance(compiled.workspace, GasWorkspace)
+    for simulation in (compiled, generic):
+        simulation.run(1.0, max_steps=30, progress=False)
+    for name, values in generic.state.arrays.items():
+        scale = max(float(np.abs(values).max()), 1e-300)
+        assert np.abs(compiled.state.arrays[name] - values).max() <= 1e-11 * scale, name
+    for change, reason in [(dict(smoother=DampedSmoothing(coefficient=0.3, fields=("velocity",))),
+                            "DampedSmoothing gives no velocity_relaxation for its own apply"),
+                           (dict(smoother=mf.smoothers.ConservativeSmoothing(coefficient=0.3, fields=("velocity", "specific_energy"))),
+                            "ConservativeSmoothing gives no velocity_relaxation"),
+                           (dict(geometry=BentPlanar(dimension=1)), "does not declare standard_curvature")]:
+        simulation = _scene(**change)
+        assert type(simulation.workspace).__name__ == "CollocationWorkspace", change
+        refusal = compiled_gas_step_refusal(simulation.formulation, simulation.state, simulation.geometry,
+                                            simulation.material, simulation.smoother, simulation.boundaries)
+        assert reason in refusal
 
 
 def _run(simulation, steps):

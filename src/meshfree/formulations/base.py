@@ -104,6 +104,21 @@ class Workspace(abc.ABC):
     #: Why this workspace runs a slower path than the scene could take, because of a
     #: component without a compiled kernel (None: it does not); the summary warns of it.
     slower_path = None
+    #: The net force [N] of the boundaries at the last evaluation of the acceleration (what
+    #: their ``add_acceleration`` returned, `add_boundary_accelerations`), or None before it.
+    boundary_force = None
+
+    def add_boundary_accelerations(self, boundaries, state, out) -> None:
+        """Each boundary's force over mass added to ``out`` (``add_acceleration``), and their
+        net force kept in `boundary_force`, so that a diagnostic reads the force the step
+        applied instead of evaluating the boundaries again."""
+        if self.boundary_force is None or self.boundary_force.size != out.shape[1]:
+            self.boundary_force = np.zeros(out.shape[1])
+        self.boundary_force[...] = 0.0
+        for boundary in boundaries:
+            force = boundary.add_acceleration(state, out)
+            if force is not None:
+                self.boundary_force += force
 
     @abc.abstractmethod
     def constrain_velocity(self, state, kick: float = 0.0) -> None: ...

@@ -2,12 +2,14 @@
 
 `TotalLagrangian` evaluates the balance laws (`meshfree.balance`) through the generic
 components: `MappedDerivatives`, the geometry's curvature terms, the artificial viscosity
-and the smoother, each a handful of numpy operations per step. For a gas in one coordinate
-(`Planar(1)`, `CylindricalRadial`, `SphericalRadial`) of any material without strength, with
-an artificial viscosity that gives a ``pressure_kernel`` (`CompressionViscosity`; or none),
-velocity-only `ConservativeSmoothing` (or none) and boundaries that need no
-``adjust_stress``, `GasWorkspace` runs the same step in compiled loops over the reference
-pairs, on buffers allocated once:
+and the smoother, each a handful of numpy operations per step. Each component states by
+contract, not by its type, that the step may write its arithmetic out: for a gas in one
+coordinate whose geometry declares ``standard_curvature`` (`Planar(1)`, `CylindricalRadial`,
+`SphericalRadial`) of any material without strength, with an artificial viscosity that gives a
+``pressure_kernel`` (`CompressionViscosity`; or none), a smoother that gives a
+``velocity_relaxation`` (velocity-only `ConservativeSmoothing`; or none) and boundaries that
+need no ``adjust_stress``, `GasWorkspace` runs the same step in compiled loops over the
+reference pairs, on buffers allocated once:
 
 1. ``_gas_kinematics``: F = dx/dX from the reference gradient weights (mirror images at
    -R), det F and F^-1, J with the hoop stretch R / R0 (dR/dR0 on the axis), rho_0 / J,
@@ -34,10 +36,8 @@ import numba
 import numpy as np
 
 from ..derivatives import MappedDerivatives
-from ..geometry import Planar, _Radial
 from ..materials import Kinematics
-from ..specialise import kernel_of, specialised
-from ..smoothers import ConservativeSmoothing
+from ..specialise import declared_for, kernel_of, specialised
 from .collocation import CollocationWorkspace
 
 __all__ = ["GasWorkspace", "compiled_gas_step_refusal", "compiled_gas_component_refusal"]
@@ -63,8 +63,11 @@ def compiled_gas_step_refusal(formulation, state, geometry, material, smoother, 
         return "the basis is rebuilt every step (updated Lagrangian)"
     if "deviatoric_stress" in state:
         return "the material carries a deviatoric stress"
-    if not (isinstance(geometry, _Radial) or (type(geometry) is Planar and geometry.dim == 1)):
+    if geometry.dim != 1:
         return f"{geometry.name} is not one-dimensional"
+    if not declared_for(type(geometry), "standard_curvature", geometry.CURVATURE_METHODS):
+        return (f"{geometry.name} does not declare standard_curvature for its own {', '.join(geometry.CURVATURE_METHODS)}"
+                f" (`meshfree.geometry.Geometry.standard_curvature`), which the step writes out")
     if not balance.energy or balance.heat_conduction is not None:
         return "the energy balance is off or carries heat conduction"
     for index, boundary in enumerate(boundaries):
@@ -81,8 +84,10 @@ def compiled_gas_component_refusal(balance, smoother) -> str | None:
     viscosity = balance.artificial_viscosity
     if viscosity is not None and (viscosity.pairwise or _viscosity_kernel(viscosity) is None):
         return f"{viscosity.name} gives no pressure_kernel of the local compression (or sums over pairs)"
-    if smoother is not None and (type(smoother) is not ConservativeSmoothing or smoother.fields != ("velocity",)):
-        return f"{type(smoother).__name__} is not ConservativeSmoothing of the velocity alone"
+    if smoother is not None and (kernel_of(type(smoother), "velocity_relaxation", "apply") is None
+                                 or smoother.velocity_relaxation is None):
+        return (f"{type(smoother).__name__} gives no velocity_relaxation for its own apply "
+                f"(`meshfree.smoothers.Smoother.velocity_relaxation`: a Shepard relaxation of the velocity alone)")
     return None
 
 
@@ -146,7 +151,7 @@ class GasWorkspace(CollocationWorkspace):
                                      full_velocity_gradient=self.full_velocity_gradient,
                                      divergence=self.divergence, on_axis=self.on_axis)
         geometry = self.geometry
-        self._curved = int(geometry.curved_directions) if isinstance(geometry, _Radial) else 0
+        self._curved = int(geometry.curved_directions)
 
     # ------------------------------------------------------------------ the system interface
     def prepare(self, state, dt=None) -> None:
@@ -183,15 +188,14 @@ class GasWorkspace(CollocationWorkspace):
         pairs = self._pairs
         _gas_acceleration(state.density, state.pressure, self.inverse_deformation, pairs["offsets"], pairs["source"],
                           pairs["gradient"], self.viscous_acceleration, self._viscous_on, out)
-        for boundary in self.boundaries:
-            boundary.add_acceleration(state, out)
+        self.add_boundary_accelerations(self.boundaries, state, out)
 
     def _smooth(self, state) -> None:
         pairs, smoother = self._pairs, self.smoother
         _shepard_average(state.velocity, pairs["offsets"], pairs["source"], pairs["sign"], pairs["average"],
                          self.smoothed)
-        _relax(state.velocity, self.smoothed, smoother.coefficient, smoother.conserve_energy, state.mass,
-               state.specific_energy)
+        coefficient, conserve_energy = smoother.velocity_relaxation
+        _relax(state.velocity, self.smoothed, coefficient, conserve_energy, state.mass, state.specific_energy)
 
     def problem(self, state):
         if self.folded_count:

@@ -391,18 +391,18 @@ class AnvilImpulse:
     central-difference kicks apply it: the axial momentum of the half-step velocities must
     change by exactly that.
 
-    With a penalty anvil the anvil's force is its springs' (`PenaltyAnvil.add_acceleration`),
-    and the check is that the internal forces sum to zero. With an anvil in contact by mirror
-    images (`RigidAnvil` with ``mirror=True``, the default) the images and the contact carry
-    the reaction inside the internal force: the anvil's force is then the net axial force on
-    the body, plus the impulse of the contact's velocity resets (`SolidWorkspace`'s
+    With a penalty anvil the anvil's force is its springs', as the step applied them (the
+    workspace's ``boundary_force``, what `PenaltyAnvil.add_acceleration` returned), and the
+    check is that the internal forces sum to zero. With an anvil in contact by mirror images
+    (`RigidAnvil` with ``mirror=True``, the default) the images and the contact carry the
+    reaction inside the internal force: the anvil's force is then the net axial force on the
+    body, plus the impulse of the contact's velocity resets (`SolidWorkspace`'s
     ``constraint_impulse``), so the check tests the time integration of the forces only."""
 
     def __init__(self, simulation):
         state = simulation.state
         self.initial = float(np.dot(state.mass, state.velocity[:, 1]))
         self.impulse = 0.0
-        self._acceleration = np.zeros_like(state.velocity)  # reused every step
         self.mirrored = getattr(simulation.workspace, "mirrored_contact", None) is not None
         self._resets = self._reset_impulse(simulation)
         self.force = self._boundary_force(simulation)
@@ -413,14 +413,14 @@ class AnvilImpulse:
         return float(impulse[1]) if impulse is not None else 0.0
 
     def _boundary_force(self, simulation):
-        state = simulation.state
         if self.mirrored:
+            state = simulation.state
             return float(np.dot(state.mass, state.acceleration[:, 1]))
-        acceleration = self._acceleration
-        acceleration[...] = 0.0
-        for boundary in simulation.boundaries:
-            boundary.add_acceleration(state, acceleration)
-        return float(np.dot(state.mass, acceleration[:, 1]))
+        force = simulation.workspace.boundary_force
+        if force is None:
+            raise RuntimeError("AnvilImpulse needs the acceleration of the first step evaluated: build it after the "
+                               "Simulation (whose set-up evaluates it)")
+        return float(force[1])
 
     def __call__(self, simulation):
         dt = simulation.state.last_dt
