@@ -240,6 +240,13 @@ def _api_cases():
         ("api-history-every", lambda: History(None, {}, every=0), ValueError, "every must be a positive number of steps"),
         ("api-fraction", lambda: KineticEnergyBelow(fraction=2.0), ValueError, "fraction must be in (0, 1), got 2.0"),
         ("api-formulation", lambda: taylor.build(formulation="total"), ValueError, "formulation must be one of"),
+        ("api-ignored-hourglass", lambda: taylor.build(formulation="updated", hourglass=0.2), ValueError,
+         "hourglass=0.2 sets formulation.hourglass.coefficient of the scene, which the 'updated' preset does not have "
+         "(it would be ignored): it needs formulation='variational'"),
+        ("api-ignored-a-cs", lambda: taylor.build(a_cs=0.2), ValueError,
+         "a_cs=0.2 sets smoother.coefficient of the scene, which the 'variational' preset does not have"),
+        ("api-smooth-anvil", lambda: taylor.build(formulation="updated", friction=0.1), ValueError,
+         "friction=0.1 sets boundaries.1.friction"),
         ("api-anvil-axis", lambda: PenaltyAnvil(axis=3), ValueError, "PenaltyAnvil.axis is the index of the coordinate "
          "normal to the plane, 0, 1 or 2; got 3"),
         ("api-anvil-position", lambda: RigidAnvil(position=float("nan")), ValueError,

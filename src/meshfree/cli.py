@@ -278,25 +278,10 @@ def _stretch_or_none(text):
     return value
 
 
-def _taylor_scene_keys(arguments) -> dict:
-    """The options of `meshfree taylor` that set a value of its preset's scene: option ->
-    (dotted key, value given)."""
-    return {"--hourglass": ("formulation.hourglass", arguments.hourglass),
-            "--a-cs": ("smoother.coefficient", arguments.a_cs),
-            "--reference-update": ("formulation.reference_update", arguments.reference_update),
-            "--friction": ("boundaries.1.friction", arguments.friction)}
-
-
-def _has_key(document, dotted: str) -> bool:
-    node = document
-    for part in dotted.split("."):
-        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
-            node = node[int(part)]
-        elif isinstance(node, dict) and part in node:
-            node = node[part]
-        else:
-            return False
-    return True
+#: The options of `meshfree taylor` that set a value of its preset's scene, by the keyword of
+#: `taylor.build` they give (whose dotted key is `taylor.PRESET_KEYS`').
+_TAYLOR_SCENE_OPTIONS = {"--hourglass": "hourglass", "--a-cs": "a_cs", "--reference-update": "reference_update",
+                         "--friction": "friction"}
 
 
 def _taylor_scene(arguments) -> dict:
@@ -329,27 +314,28 @@ def _taylor_scene(arguments) -> dict:
     if arguments.end_time is not None and not (np.isfinite(arguments.end_time) and arguments.end_time > 0.0):
         raise ConfigurationError(f"--end-time must be a positive time in seconds, got {arguments.end_time!r}")
     # An option sets one value of the preset's scene; a formulation whose scene has no such
-    # value would ignore it.
-    preset = taylor.preset_scene(arguments.formulation)
-    for option, (key, value) in _taylor_scene_keys(arguments).items():
-        if value is not None and not _has_key(preset, key):
-            owners = [name for name in taylor.FORMULATIONS if _has_key(taylor.preset_scene(name), key)]
-            raise ConfigurationError(f"{option} {value!r} applies to --formulation {' or '.join(owners)} only; this "
-                                     f"run is --formulation {arguments.formulation}")
-    hourglass = 0.1 if arguments.hourglass is None else arguments.hourglass
-    if not 0.0 <= hourglass <= 10.0:
-        raise ConfigurationError(f"--hourglass must be in [0, 10], got {hourglass!r}")
-    reference_update = 0.8 if arguments.reference_update is None else arguments.reference_update
-    if reference_update == "none":
-        reference_update = None
-    if arguments.friction is not None and not (np.isfinite(arguments.friction) and arguments.friction >= 0.0):
-        raise ConfigurationError(f"--friction must be a coefficient of friction >= 0, got {arguments.friction!r}")
+    # value would ignore it. An option not given keeps the preset's value.
+    values = {keyword: getattr(arguments, keyword) for keyword in _TAYLOR_SCENE_OPTIONS.values()}
+    for option, keyword in _TAYLOR_SCENE_OPTIONS.items():
+        owners = taylor.preset_owners(taylor.PRESET_KEYS[keyword])
+        if values[keyword] is not None and arguments.formulation not in owners:
+            raise ConfigurationError(f"{option} {values[keyword]!r} applies to --formulation {' or '.join(owners)} only; "
+                                     f"this run is --formulation {arguments.formulation}")
+    if values["hourglass"] is not None and not 0.0 <= values["hourglass"] <= 10.0:
+        raise ConfigurationError(f"--hourglass must be in [0, 10], got {values['hourglass']!r}")
+    if values["reference_update"] == "none":
+        values["reference_update"] = None
+    elif values["reference_update"] is None:
+        values["reference_update"] = taylor.PRESET_VALUE
+    if values["friction"] is not None and not (np.isfinite(values["friction"]) and values["friction"] >= 0.0):
+        raise ConfigurationError(f"--friction must be a coefficient of friction >= 0, got {values['friction']!r}")
+    for keyword in ("hourglass", "a_cs", "friction"):
+        if values[keyword] is None:
+            values[keyword] = taylor.PRESET_VALUE
     scene.update(radial_particles=arguments.radial_particles, smoothing_ratio=arguments.smoothing_ratio,
-                 friction=arguments.friction,
-                 a_cs=0.3 if arguments.a_cs is None else arguments.a_cs, basis=arguments.basis, kernel=arguments.kernel,
-                 formulation=arguments.formulation, hourglass=hourglass, reference_update=reference_update,
-                 end_time=arguments.end_time,
-                 courant_number=arguments.cfl, jitter=arguments.jitter, seed=arguments.seed)
+                 basis=arguments.basis, kernel=arguments.kernel, formulation=arguments.formulation,
+                 end_time=arguments.end_time, courant_number=arguments.cfl, jitter=arguments.jitter,
+                 seed=arguments.seed, **values)
     return scene
 
 
@@ -686,6 +672,20 @@ def _add_checkpoint_options(command) -> None:
                          help="continue the run of OUTPUT from its newest good checkpoint, with the same options")
 
 
+def _taylor_presets() -> tuple[str, ...]:
+    """The Taylor presets shipped with the package, the default first (`taylor.FORMULATIONS`)."""
+    from .problems.taylor import FORMULATIONS
+
+    return FORMULATIONS
+
+
+def _noh_lagrangian() -> tuple[str, ...]:
+    """The values of ``noh.build(lagrangian=...)``, each a registered formulation (`noh.LAGRANGIAN`)."""
+    from .problems.noh import LAGRANGIAN
+
+    return tuple(LAGRANGIAN)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="meshfree", description="Meshless particle methods: MSPH, CSPM, SPH.")
     parser.add_argument("--version", action="version", version=f"meshfree {__version__}")
@@ -706,7 +706,7 @@ def build_parser() -> argparse.ArgumentParser:
     noh.add_argument("--basis", choices=_registered("basis"), default="msph")
     noh.add_argument("--kernel", choices=_registered("kernel"), default="revised_gaussian")
     noh.add_argument("--a-cs", type=float, default=0.3, metavar="A", help="conservative smoothing coefficient")
-    noh.add_argument("--lagrangian", choices=("total", "updated"), default="total",
+    noh.add_argument("--lagrangian", choices=_noh_lagrangian(), default="total",
                      help="basis on the initial positions (total, default) or rebuilt every step (updated)")
     noh.add_argument("--viscosity", choices=_registered("viscosity") + ["none"], default="compression",
                      help="artificial viscosity, alpha = 1, beta = 2 (default compression; none is the paper's "
@@ -736,7 +736,7 @@ def build_parser() -> argparse.ArgumentParser:
     taylor.add_argument("--speed-m-s", type=float, default=None, metavar="V")
     taylor.add_argument("--temperature-K", dest="temperature_k", type=float, default=None, metavar="T",
                         help="initial temperature (default the material's room temperature)")
-    taylor.add_argument("--formulation", choices=("variational", "updated"), default="variational",
+    taylor.add_argument("--formulation", choices=_taylor_presets(), default=_taylor_presets()[0],
                         help="variational total-Lagrangian MSPH (default) or the paper's updated-Lagrangian MSPH "
                              "with conservative smoothing")
     taylor.add_argument("--radial-particles", type=int, default=20, metavar="N")
@@ -787,7 +787,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="comma-separated test numbers (default all)")
     table1.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing dask scheduler")
     table1.add_argument("--output", default="output/table1", metavar="DIR")
-    table1.add_argument("--formulation", choices=("variational", "updated"), default="variational",
+    table1.add_argument("--formulation", choices=_taylor_presets(), default=_taylor_presets()[0],
                         help="the updated formulation runs with the paper's a_cs = 0.2")
     table1.add_argument("--quiet", action="store_true")
     _add_sweep_options(table1)

@@ -11,7 +11,7 @@ from meshfree.problems import campaign
 
 
 def test_reduced_table1_writes_every_output(tmp_path):
-    settings = {"radial_particles": 4, "smoothing_ratio": 1.5, "a_cs": 0.2}
+    settings = {"radial_particles": 4, "smoothing_ratio": 1.5}
     summary = campaign.table1(tests=(1, 5), settings=settings, end_time=3e-6, output=tmp_path, progress=False)
     assert summary["failed_tests"] == []
     assert summary["paper_max_error_final_length_pct"] == pytest.approx(100 * (9.6 - 9.2) / 9.2)

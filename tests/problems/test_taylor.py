@@ -328,3 +328,17 @@ def test_a_material_that_misreports_its_plastic_strain_fails_the_plastic_work_ch
     _, summary, _, _ = taylor.run(radial_particles=6, end_time=20e-6, material=material, progress=False)
     assert abs(summary["energy_error"]) < 1e-3
     assert abs(summary["plastic_work_check"]["gap_fraction_of_initial"]) > 5e-3
+
+
+@pytest.mark.parametrize("name", taylor.FORMULATIONS)
+def test_each_shipped_preset_builds_the_formulation_its_file_names_by_registered_kind(name):
+    """A preset is a scene file of the package: the formulation built is the registered kind
+    its file names, and a keyword left at PRESET_VALUE keeps the file's value. Cannot detect:
+    a preset file missing from the package (it is then no preset at all)."""
+    document = taylor.preset_scene(name)
+    simulation = taylor.build(radial_particles=4, formulation=name)
+    assert type(simulation.formulation) is mf.plugins.lookup("formulation", document["formulation"]["kind"])
+    if "reference_update" in document["formulation"]:
+        assert simulation.formulation.reference_update == document["formulation"]["reference_update"]
+    anvil = simulation.boundaries[1]
+    assert anvil.friction == document["boundaries"][1].get("friction", 0.0)

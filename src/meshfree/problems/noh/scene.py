@@ -18,8 +18,9 @@ __all__ = ["GAMMA", "LAGRANGIAN", "DEFAULT_VISCOSITY", "build", "preset_scene"]
 
 GAMMA = 5.0 / 3.0
 POST_SHOCK = {"density": 16.0, "pressure": 16.0 / 3.0, "radial_velocity": 0.0, "specific_energy": 0.5}
-#: ``lagrangian=`` chooses the registered collocation formulation ``<lagrangian>_lagrangian``.
-LAGRANGIAN = ("total", "updated")
+#: ``lagrangian=``: the registered name (``[formulation] kind``) of the collocation
+#: formulation each value chooses.
+LAGRANGIAN = {"total": "total_lagrangian", "updated": "updated_lagrangian"}
 #: The error window of the Spheral Noh test at t = 0.6, which excludes the wall-heated core.
 ERROR_WINDOW = (0.05, 0.35)
 
@@ -73,13 +74,13 @@ def build(
         raise ValueError(f"smoothing_ratio (h / spacing) must be positive, got {smoothing_ratio!r}")
     plugins.lookup("basis", basis)  # an unknown name fails here, naming the registered ones
     if lagrangian not in LAGRANGIAN:
-        raise ValueError(f"lagrangian must be one of {LAGRANGIAN}, got {lagrangian!r}")
+        raise ValueError(f"lagrangian must be one of {tuple(LAGRANGIAN)}, got {lagrangian!r}")
     if not (isinstance(jitter, (int, float)) and 0.0 <= jitter < 0.5):
         raise ValueError(f"jitter must be a fraction of the spacing in [0, 0.5), got {jitter!r}")
     document = preset_scene()
     document["body"].update(particles=int(particles), smoothing_ratio=smoothing_ratio, jitter=jitter, seed=seed)
     document["basis"].update(kind=basis, kernel=kernel if kernel is not None else "revised_gaussian")
-    document["formulation"] = {"kind": f"{lagrangian}_lagrangian",
+    document["formulation"] = {"kind": LAGRANGIAN[lagrangian],
                                "balance": {"artificial_viscosity": artificial_viscosity,
                                            "heat_conduction": heat_conduction}}
     document["boundaries"][0]["mirror"] = mirror

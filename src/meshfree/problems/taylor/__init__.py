@@ -14,13 +14,13 @@ import json
 from ...setups import rod_lattice
 from .analysis import HISTORY_COLUMNS, RodIdentity, measures, run, undeformed_length
 from .report import comparison_table, figures_from, text_report, write_outputs
-from .scene import (ANVIL_FRICTION, FORMULATIONS, HOUSE_LEWIS, TEST7_REFERENCE, TEST_TABLE, Rod, build, house_lewis,
-                    preset_scene)
+from .scene import (ANVIL_FRICTION, FORMULATIONS, HOUSE_LEWIS, PRESET_KEYS, PRESET_VALUE, TEST7_REFERENCE, TEST_TABLE, Rod,
+                    build, house_lewis, preset_owners, preset_scene)
 
 __all__ = [
     "Rod", "HOUSE_LEWIS", "TEST_TABLE", "TEST7_REFERENCE", "FORMULATIONS", "ANVIL_FRICTION", "build", "house_lewis", "rod_lattice",
     "RodIdentity", "measures", "undeformed_length", "run", "HISTORY_COLUMNS", "comparison_table", "text_report",
-    "write_outputs", "figures_from", "case", "preset_scene",
+    "write_outputs", "figures_from", "case", "preset_scene", "preset_owners", "PRESET_KEYS", "PRESET_VALUE",
 ]
 
 

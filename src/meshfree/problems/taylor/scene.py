@@ -29,10 +29,36 @@ from ...materials import JohnsonCook, Material
 from ...scenes import build_scene
 from ...simulation import Simulation
 
-__all__ = ["Rod", "TEST_TABLE", "TEST7_REFERENCE", "HOUSE_LEWIS", "FORMULATIONS", "ANVIL_FRICTION", "build",
-           "house_lewis", "preset_scene"]
+__all__ = ["Rod", "TEST_TABLE", "TEST7_REFERENCE", "HOUSE_LEWIS", "FORMULATIONS", "ANVIL_FRICTION", "PRESET_VALUE",
+           "PRESET_KEYS", "build", "house_lewis", "preset_scene", "preset_owners"]
 
-FORMULATIONS = ("variational", "updated")
+
+
+def _shipped_presets() -> tuple[str, ...]:
+    """The names of the Taylor scene files shipped with the package, ``taylor_<name>.toml``,
+    the default first."""
+    names = [entry.name[len("taylor_"):-len(".toml")] for entry in resources.files("meshfree.problems").joinpath("data").iterdir()
+             if entry.name.startswith("taylor_") and entry.name.endswith(".toml")]
+    return tuple(sorted(names, key=lambda name: (name != "variational", name)))
+
+
+#: The Taylor presets, one per scene file ``taylor_<name>.toml`` shipped with the package
+#: (`preset_scene`); each names its formulation by registered kind. A new file is a new preset.
+FORMULATIONS = _shipped_presets()
+
+
+class _PresetValue:
+    def __repr__(self):
+        return "PRESET_VALUE"
+
+
+#: The default of a keyword of `build` that sets a value of the preset's scene: keep the file's
+#: value. A keyword given another value must name a value the preset's scene has.
+PRESET_VALUE = _PresetValue()
+#: The keywords of `build` that set one value of the preset's scene, by dotted key
+#: (`meshfree.scenes.apply_overrides`); ``meshfree taylor``'s options map to the same keys.
+PRESET_KEYS = {"hourglass": "formulation.hourglass.coefficient", "reference_update": "formulation.reference_update",
+               "friction": "boundaries.1.friction", "a_cs": "smoother.coefficient"}
 #: The anvil's coefficient of Coulomb friction for the variational formulation: the top of the
 #: range 0-0.3 over which it was measured, calibrated on House-Lewis test 7 alone (its face
 #: diameter falls monotonically with it) and kept for every rod (docs/taylor.md, "Friction at
@@ -98,10 +124,10 @@ def build(
     basis: str = "msph",
     kernel=None,
     formulation: str = "variational",
-    hourglass: float = 0.1,
-    reference_update: float | None = 0.8,
-    friction: float | None = None,
-    a_cs: float = 0.3,
+    hourglass: float = PRESET_VALUE,
+    reference_update: float | None = PRESET_VALUE,
+    friction: float | None = PRESET_VALUE,
+    a_cs: float = PRESET_VALUE,
     courant_number: float = 0.2,
     jitter: float = 0.0,
     seed: int = 0,
@@ -109,12 +135,16 @@ def build(
 ) -> Simulation:
     """A Taylor scene. Give ``rod`` (any `Rod`) or ``test`` (a House-Lewis preset; test 7
     when neither is given) and any solid ``material`` (default the paper's 4340 steel).
-    ``basis`` and ``kernel`` are registered names (or a kernel instance). ``hourglass`` is the
-    hourglass-viscosity coefficient of the variational formulation and ``reference_update``
-    the principal stretch at which it updates its reference (None: never); ``friction`` the
-    anvil's coefficient of Coulomb friction (None: ``ANVIL_FRICTION`` for the variational
-    formulation; the updated one has a smooth anvil only); ``a_cs`` the
-    conservative-smoothing coefficient of the updated one. ``jitter`` moves the particles by
+    ``basis`` and ``kernel`` are registered names (or a kernel instance); ``formulation`` is
+    one of the presets (`FORMULATIONS`). Four keywords set a value of the preset's scene
+    (`PRESET_KEYS`), and by default keep the file's (`PRESET_VALUE`); one that the chosen
+    preset's scene does not have is refused, naming the presets that have it, so that nothing
+    given is ignored. ``hourglass`` is the hourglass-viscosity coefficient of the variational
+    formulation (0: off; its file's 0.1) and ``reference_update`` the principal stretch at
+    which it updates its reference (None: never; its file's 0.8); ``friction`` the anvil's
+    coefficient of Coulomb friction (its file's ``ANVIL_FRICTION``; None also keeps it; the
+    updated preset's anvil is smooth); ``a_cs`` the conservative-smoothing coefficient of the
+    updated one (its file's 0.3). ``jitter`` moves the particles by
     uniform random offsets of at most that fraction of the spacing (`meshfree.setups.jitter`,
     with ``seed``); those on the axis, the mantle, the impact face and the free end stay on
     their surface, and the ring masses are the lattice's.
@@ -126,15 +156,18 @@ def build(
         raise ValueError(f"give either rod= or test=, not both (got test={test!r})")
     if rod is None:
         rod = house_lewis(7 if test is None else test)
-    if formulation not in FORMULATIONS:
-        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
+    document = preset_scene(formulation)
     if friction is None:
-        friction = ANVIL_FRICTION if formulation == "variational" else 0.0
-    if not (isinstance(friction, (int, float)) and np.isfinite(friction) and friction >= 0.0):
+        friction = PRESET_VALUE
+    given = {"hourglass": hourglass, "reference_update": reference_update, "friction": friction, "a_cs": a_cs}
+    for keyword, value in given.items():
+        if value is not PRESET_VALUE and not _holds(document, PRESET_KEYS[keyword]):
+            owners = " or ".join(repr(name) for name in preset_owners(PRESET_KEYS[keyword]))
+            raise ValueError(f"{keyword}={value!r} sets {PRESET_KEYS[keyword]} of the scene, which the {formulation!r} "
+                             f"preset does not have (it would be ignored): it needs formulation={owners}")
+    if friction is not PRESET_VALUE and not (isinstance(friction, (int, float)) and np.isfinite(friction)
+                                             and friction >= 0.0):
         raise ValueError(f"friction (the anvil's coefficient of friction) must be a number >= 0, got {friction!r}")
-    if formulation == "updated" and friction > 0.0:
-        raise ValueError(f"the updated formulation's anvil is smooth: friction={friction!r} needs "
-                         f"formulation='variational'")
     material = material if material is not None else JohnsonCook.low_strength_4340_steel()
     if not isinstance(material, Material):
         raise ValueError(f"material must be a meshfree Material, got {material!r}")
@@ -155,7 +188,6 @@ def build(
     plugins.lookup("basis", basis)  # an unknown name fails here, naming the registered ones
     if isinstance(kernel, str) or kernel is None:
         kernel = plugins.lookup("kernel", kernel or "revised_gaussian")()
-    document = preset_scene(formulation)
     body = document["body"]
     body.update(upper=[rod.radius, rod.length], particles=int(radial_particles), smoothing_ratio=smoothing_ratio,
                 velocity=[0.0, -rod.speed], material=material, jitter=jitter, seed=seed)
@@ -163,16 +195,13 @@ def build(
         body["temperature"] = rod.temperature
     document["basis"].update(kind=basis, kernel=kernel)
     document["time_step"]["number"] = courant_number
-    if formulation == "variational":
-        solid = document["formulation"]
-        solid["reference_update"] = reference_update
-        if hourglass > 0.0:
-            solid["hourglass"]["coefficient"] = hourglass
-        else:
-            del solid["hourglass"]
-        document["boundaries"][1]["friction"] = friction
-    else:
-        document["smoother"]["coefficient"] = a_cs
+    if hourglass is not PRESET_VALUE and not hourglass > 0.0:
+        del document["formulation"]["hourglass"]
+        given["hourglass"] = PRESET_VALUE
+    for keyword, value in given.items():
+        if value is not PRESET_VALUE:
+            *path, last = PRESET_KEYS[keyword].split(".")
+            _node(document, path)[last] = value  # None stays (reference_update=None: never)
     return build_scene(document, name=f"taylor_{formulation}.toml", failure_directory=failure_directory,
                        own_messages=True).simulation
 
@@ -182,6 +211,32 @@ def preset_scene(formulation: str = "variational") -> dict:
     from its file shipped with the package; `build` fills in the rod, the material and its
     keywords."""
     if formulation not in FORMULATIONS:
-        raise ValueError(f"formulation must be one of {FORMULATIONS}, got {formulation!r}")
+        raise ValueError(f"formulation must be one of the presets {FORMULATIONS} (the package's taylor_<name>.toml "
+                         f"files), got {formulation!r}")
     with resources.files("meshfree.problems").joinpath("data", f"taylor_{formulation}.toml").open("rb") as handle:
         return tomllib.load(handle)
+
+
+def preset_owners(key: str) -> list[str]:
+    """The presets whose scene has the value at dotted ``key``."""
+    return [name for name in FORMULATIONS if _holds(preset_scene(name), key)]
+
+
+def _node(document, path):
+    node = document
+    for part in path:
+        node = node[int(part)] if isinstance(node, list) else node[part]
+    return node
+
+
+def _holds(document, key: str) -> bool:
+    """Whether ``document`` has a value at dotted ``key`` (an index selects a table of an array)."""
+    node = document
+    for part in key.split("."):
+        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        elif isinstance(node, dict) and part in node:
+            node = node[part]
+        else:
+            return False
+    return True
