@@ -76,7 +76,7 @@ def test_unknown_name_lists_what_is_installed(fake_entry_points):
 
 
 def test_unknown_kind_is_named():
-    with pytest.raises(ValueError, match=r"unknown component kind 'solver'; expected one of \['basis', 'boundary', 'eos', 'failure', 'flow_stress', 'formulation', 'geometry', 'integrator', 'kernel', 'material', 'smoother', 'time_step', 'viscosity'\]"):
+    with pytest.raises(ValueError, match=r"unknown component kind 'solver'; expected one of \['basis', 'boundary', 'eos', 'failure', 'flow_stress', 'formulation', 'geometry', 'integrator', 'kernel', 'material', 'smoother', 'tangential_law', 'time_step', 'viscosity'\]"):
         plugins.available("solver")
 
 

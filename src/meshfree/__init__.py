@@ -34,6 +34,7 @@ from . import (
     setups,
     smoothers,
     strength,
+    tangential,
     timestepping,
     verification,
 )
@@ -69,6 +70,7 @@ __all__ = [
     "setups",
     "smoothers",
     "strength",
+    "tangential",
     "timestepping",
     "verification",
     "Simulation",

@@ -14,6 +14,7 @@ import numpy as np
 from attrs import field, frozen, validators
 
 from .components import Component, boolean
+from .tangential import Coulomb, TangentialLaw
 
 __all__ = ["BOUNDARY_HOOKS", "Boundary", "MirrorPlane", "SymmetryAxis", "SymmetryPlane", "TractionFree", "RigidAnvil", "PenaltyAnvil", "UniaxialStrain",
            "surface_normals"]
@@ -262,7 +263,7 @@ class SymmetryPlane(Boundary):
 @frozen(kw_only=True)
 class RigidAnvil(Boundary):
     """A rigid, immovable plane ``x_axis = position`` below the body (Batra & Zhang 2008,
-    section 3), smooth unless it has a ``friction`` coefficient (below).
+    section 3), smooth unless it has a ``tangential`` law or a ``friction`` coefficient (below).
 
     Particles on it are in contact: their velocity along ``axis`` is zero, and (without
     friction) the shear stress on the plane vanishes. A contact particle whose normal stress turns
@@ -283,34 +284,44 @@ class RigidAnvil(Boundary):
     of the contact the stress can be tensile while the neighbours push the particle down, and
     on the axis the reaction of a step can point away while the stress is compressive).
 
-    With ``friction`` = mu > 0 (mirrored anvils only) the plane is not smooth: Coulomb
-    friction with stick and slip, at the level of the impulses of a step (Moreau 1988, "Unilateral
-    contact and dry friction in finite freedom dynamics", CISM Courses 302; the scheme of
-    contact dynamics). The normal impulse per unit mass of particle i over a kick of length
-    ``kick`` is
+    With a ``tangential`` law (mirrored anvils only; `meshfree.tangential`, the law of
+    `meshfree.contacts.Contact` too) the plane is not smooth; ``friction`` = mu > 0 is short for
+    ``tangential=Coulomb(coefficient=mu)``, Coulomb friction with stick and slip at the level of
+    the impulses of a step (Moreau 1988). The normal impulse per unit mass of particle i over a
+    kick of length ``kick`` is
 
         J_i = kick * a_i + max(-U_i,axis, 0)
 
     with ``a_i`` the reaction the plane gave it (the acceleration along ``axis`` that holding
     it removed, ``contact_reaction``) and the second term the approach velocity the contact
-    condition stops. The tangential velocity U_t then changes by at most mu J_i, against its
-    direction: it sticks (U_t = 0) where ``|U_t| <= mu J_i`` and slips with speed
-    ``|U_t| - mu J_i`` otherwise. The kinetic energy this removes, ``(|U_t|**2 - |U_t'|**2) / 2``
-    per unit mass, is heat of the particles in contact (``friction_heat``, J/kg; its own line
-    of the energy account), raising their temperature (`Material.deposit_heat`).
+    condition stops. The law sets the tangential speed from J_i (Coulomb: it sticks, U_t = 0,
+    where ``|U_t| <= mu J_i`` and slips with speed ``|U_t| - mu J_i`` otherwise). The kinetic
+    energy this removes, ``(|U_t|**2 - |U_t'|**2) / 2`` per unit mass, is heat of the particles
+    in contact (``friction_heat``, J/kg; its own line of the energy account), raising their
+    temperature (`Material.deposit_heat`).
     """
 
     axis: int = field(default=1, validator=_plane_axis)
     position: float = field(default=0.0, converter=float, validator=_finite)
     mirror: bool = field(default=False, validator=boolean)
     friction: float = field(default=0.0, converter=float, validator=[_finite, validators.ge(0.0)])
+    tangential: TangentialLaw | None = field(default=None,
+                                             validator=validators.optional(validators.instance_of(TangentialLaw)))
     #: Its ``constrain_velocity`` and ``after_step`` return the kinetic energy and momentum
     #: they removed, which a formulation may account.
     removes_kinetic_energy: ClassVar[bool] = True
 
     def __attrs_post_init__(self):
-        if self.friction > 0.0 and not self.mirror:
-            raise ValueError(f"RigidAnvil(friction={self.friction:g}) needs mirror=True: friction acts on the "
+        if self.friction > 0.0:
+            if self.tangential is not None:
+                raise ValueError(f"RigidAnvil takes friction={self.friction:g} (short for tangential=Coulomb("
+                                 f"coefficient={self.friction:g})) or tangential={self.tangential!r}, not both")
+            object.__setattr__(self, "tangential", Coulomb(coefficient=self.friction))
+        elif isinstance(self.tangential, Coulomb):  # one anvil, one spelling: friction is its coefficient
+            object.__setattr__(self, "friction", self.tangential.coefficient)
+        if self.tangential is not None and not self.mirror:
+            given = f"friction={self.friction:g}" if self.friction > 0.0 else f"tangential={self.tangential.name}"
+            raise ValueError(f"RigidAnvil({given}) needs mirror=True: friction acts on the "
                              f"reaction of a mirrored contact (the variational solid's anvil)")
 
     @property
@@ -323,13 +334,14 @@ class RigidAnvil(Boundary):
             hooks |= {"mirror_plane", "add_acceleration"}
         else:
             hooks.add("adjust_stress")
-        if self.friction > 0.0:
+        if self.tangential is not None:
             hooks |= {"apply_friction", "energy_terms"}
         return frozenset(hooks)
 
     @property
     def provides(self):
-        return frozenset({"in_contact", "contact_reaction", "friction_heat"} if self.friction > 0.0 else {"in_contact"})
+        return frozenset({"in_contact", "contact_reaction", "friction_heat"} if self.tangential is not None
+                         else {"in_contact"})
 
     @property
     def reads(self):
@@ -351,16 +363,20 @@ class RigidAnvil(Boundary):
         return _hold_on_plane(state.velocity, state.mass, state.in_contact, self.axis)
 
     def apply_friction(self, state, kick, step_heat, impulse):
-        """Coulomb friction over a kick of length ``kick`` [s] (class docstring), before the
+        """The tangential law over a kick of length ``kick`` [s] (class docstring), before the
         contact condition removes the approach velocity. ``step_heat`` (per particle, J/kg)
         receives this kick's friction heat, which is added to ``friction_heat``; ``impulse``
         (per component) receives the momentum it changed. Returns the heat [J]."""
-        return _coulomb_friction(state.velocity, state.mass, state.in_contact, state.contact_reaction, self.axis,
-                                 self.friction, float(kick), state.friction_heat, step_heat, impulse)
+        law, normal = self.tangential, np.zeros(state.dim)
+        normal[self.axis] = 1.0
+        # The heat is booked from the half-step velocity here (not centred): no acceleration read.
+        return law.loops().plane_friction(state.velocity, _NO_ACCELERATION, state.mass, state.in_contact,
+                                          state.contact_reaction, normal, law.kernel_parameters, float(kick), True,
+                                          False, state.friction_heat, step_heat, impulse)
 
     def add_acceleration(self, state, acceleration):
         if self.mirror:
-            reaction = state.contact_reaction if self.friction > 0.0 else _NO_REACTION
+            reaction = state.contact_reaction if self.tangential is not None else _NO_REACTION
             _hold_or_release(acceleration, state.in_contact, state.deviatoric_stress, state.pressure, self.axis,
                              reaction)
 
@@ -380,7 +396,7 @@ class RigidAnvil(Boundary):
                 stress[contact, other, self.axis] = 0.0
 
     def energy_terms(self, state):
-        if self.friction > 0.0:
+        if self.tangential is not None:
             return {"friction_heat": float(np.dot(state.mass, state.friction_heat))}
         return {}
 
@@ -550,6 +566,7 @@ def _recontact(position, velocity, mass, in_contact, axis, plane):
     return energy, momentum
 
 
+_NO_ACCELERATION = np.empty((0, 0))
 _NO_REACTION = np.zeros(0)
 
 
@@ -570,40 +587,6 @@ def _hold_or_release(acceleration, in_contact, deviatoric_stress, pressure, axis
                 if record:
                     reaction[i] = -acceleration[i, axis]
                 acceleration[i, axis] = 0.0
-
-
-@numba.njit(cache=True)
-def _coulomb_friction(velocity, mass, in_contact, reaction, axis, friction, kick, friction_heat, step_heat, impulse):
-    """Impulse-level Coulomb friction at the particles in contact (`RigidAnvil`): the
-    tangential velocity falls by at most ``friction`` times the normal impulse per unit mass
-    ``kick max(reaction, 0) + max(-U_axis, 0)``; the kinetic energy removed is heat."""
-    dim = velocity.shape[1]
-    total = 0.0
-    for a in range(dim):
-        impulse[a] = 0.0
-    for i in range(in_contact.size):
-        step_heat[i] = 0.0
-        if in_contact[i] <= 0.5:
-            continue
-        normal = kick * max(reaction[i], 0.0) + max(-velocity[i, axis], 0.0)
-        tangential = 0.0
-        for a in range(dim):
-            if a != axis:
-                tangential += velocity[i, a] * velocity[i, a]
-        tangential = np.sqrt(tangential)
-        if tangential == 0.0 or normal <= 0.0:
-            continue
-        scale = max(tangential - friction * normal, 0.0) / tangential  # 0: it sticks
-        for a in range(dim):
-            if a != axis:
-                change = (scale - 1.0) * velocity[i, a]
-                impulse[a] += mass[i] * change
-                velocity[i, a] += change
-        heat = 0.5 * tangential * tangential * (1.0 - scale * scale)
-        step_heat[i] = heat
-        friction_heat[i] += heat
-        total += mass[i] * heat
-    return total
 
 
 @numba.njit(cache=True)

@@ -7,8 +7,9 @@ that would not apply it refuses it by name (`meshfree.formulations.Formulation.h
 
 - the normal law adds its force through ``add_acceleration`` and stores a potential energy
   (the ``contact`` line of the energy account);
-- the tangential law acts on the velocity after each kick (``apply_friction``) and returns
-  the heat it made, which the formulation deposits in the material
+- the tangential law (`meshfree.tangential`: `Coulomb`, or any law with a ``slip_kernel``,
+  the law of `meshfree.boundaries.RigidAnvil` too) acts on the velocity after each kick
+  (``apply_friction``) and returns the heat it made, which the formulation deposits in the material
   (`meshfree.materials.Material.deposit_heat`) and books (the ``friction_heat`` line).
 
 The plane may have any orientation in a planar geometry; in an axisymmetric one a plane is
@@ -30,6 +31,7 @@ import numpy as np
 from attrs import field, frozen, validators
 
 from .boundaries import Boundary
+from .tangential import Coulomb, TangentialLaw
 
 __all__ = ["Plane", "Penalty", "Coulomb", "Contact", "Hertz", "BodyContact"]
 
@@ -81,17 +83,6 @@ class Penalty:
 
 
 @frozen(kw_only=True)
-class Coulomb:
-    """Coulomb friction with stick and slip at the level of a kick's impulses (Moreau 1988,
-    as `meshfree.boundaries.RigidAnvil`'s): over a kick of length ``kick`` the tangential
-    velocity changes by at most ``coefficient`` times the normal impulse per unit mass,
-    ``kick * k_i max(-gap_i, 0) / m_i``, against its direction; the kinetic energy it removes
-    is heat of that particle."""
-
-    coefficient: float = field(converter=float, validator=[validators.ge(0.0), validators.le(10.0)])
-
-
-@frozen(kw_only=True)
 class Contact(Boundary):
     """A body against a rigid ``surface`` (module docstring): the ``normal`` law's force, and
     the ``tangential`` law's friction where one is given. ``in_contact`` is 1 where a
@@ -99,7 +90,8 @@ class Contact(Boundary):
 
     surface: Plane = field(validator=validators.instance_of(Plane))
     normal: Penalty = field(factory=Penalty, validator=validators.instance_of(Penalty))
-    tangential: Coulomb | None = field(default=None, validator=validators.optional(validators.instance_of(Coulomb)))
+    tangential: TangentialLaw | None = field(default=None,
+                                             validator=validators.optional(validators.instance_of(TangentialLaw)))
 
     @property
     def provides(self):
@@ -146,9 +138,11 @@ class Contact(Boundary):
     def apply_friction(self, state, kick, step_heat, impulse):
         """The tangential law over a kick of length ``kick`` [s]; ``step_heat`` (J/kg per
         particle) receives its heat, ``impulse`` the momentum it changed. Returns the heat [J]."""
-        return _plane_coulomb(state.velocity, state.acceleration, state.mass, state.in_contact, state.contact_reaction,
-                              np.asarray(self.surface.normal), self.tangential.coefficient, float(kick),
-                              state.friction_heat, step_heat, impulse)
+        law = self.tangential
+        return law.loops().plane_friction(state.velocity, state.acceleration, state.mass, state.in_contact,
+                                          state.contact_reaction, np.asarray(self.surface.normal),
+                                          law.kernel_parameters, float(kick), False, True, state.friction_heat,
+                                          step_heat, impulse)
 
     def after_step(self, state, on_axis):
         state.in_contact[...] = self.surface.gap(state.position) < 0.0
@@ -282,48 +276,4 @@ def _add_plane_penalty(position, stiffness, mass, normal, point, acceleration, r
             total += push * mass[i]
             for a in range(dim):
                 acceleration[i, a] += push * normal[a]
-    return total
-
-
-@numba.njit(cache=True)
-def _plane_coulomb(velocity, acceleration, mass, in_contact, reaction, normal, coefficient, kick, friction_heat,
-                   step_heat, impulse):
-    """`Coulomb` at the particles in contact: the tangential velocity U - (U.n) n falls by at
-    most ``coefficient * kick * reaction``. The heat is the kinetic energy this removes at the
-    whole step the kick is centred on, of the velocity ``U - kick a / 2`` (the one the energy
-    account measures, `meshfree.integrators.CentralDifference.synchronised_velocity`): so booked,
-    the account closes to the integrator's second order; the half-step velocity's energy
-    change, which the rigid anvil books, leaves a first-order error where the tangential
-    acceleration at the surface is large (measured: 4.8 % of the energy of an oblique impact
-    at C = 0.2, halving with C)."""
-    dim = normal.size
-    total = 0.0
-    for a in range(dim):
-        impulse[a] = 0.0
-    for i in range(mass.size):
-        step_heat[i] = 0.0
-        if in_contact[i] <= 0.5:
-            continue
-        along = 0.0
-        for a in range(dim):
-            along += velocity[i, a] * normal[a]
-        tangential = 0.0
-        for a in range(dim):
-            component = velocity[i, a] - along * normal[a]
-            tangential += component * component
-        tangential = np.sqrt(tangential)
-        limit = coefficient * kick * max(reaction[i], 0.0)
-        if tangential == 0.0 or limit <= 0.0:
-            continue
-        scale = max(tangential - limit, 0.0) / tangential  # 0: it sticks
-        heat = 0.0
-        for a in range(dim):
-            change = (scale - 1.0) * (velocity[i, a] - along * normal[a])
-            centred = velocity[i, a] - 0.5 * kick * acceleration[i, a]
-            heat -= change * (centred + 0.5 * change)
-            impulse[a] += mass[i] * change
-            velocity[i, a] += change
-        step_heat[i] = heat
-        friction_heat[i] += heat
-        total += mass[i] * heat
     return total

@@ -3,7 +3,7 @@
 Each kind of component has one entry-point group (``meshfree.kernels``, ``meshfree.basis``,
 ``meshfree.materials``, ``meshfree.eos``, ``meshfree.geometries``, ``meshfree.boundaries``, ``meshfree.smoothers``,
 ``meshfree.viscosities``, ``meshfree.formulations``, ``meshfree.failures``, ``meshfree.time_steps``,
-``meshfree.integrators``, ``meshfree.flow_stresses``) and one base class (`GROUPS`). Every
+``meshfree.integrators``, ``meshfree.flow_stresses``, ``meshfree.tangential_laws``) and one base class (`GROUPS`). Every
 name a user types (a command-line choice, a material file's ``kind``) is resolved here. meshfree registers its own components through the same groups, so
 the plugin path runs every time. A plugin that fails to load, is registered twice or is not
 a concrete subclass of the base gives a `RuntimeWarning` and is skipped: one broken plugin
@@ -42,6 +42,7 @@ GROUPS: dict[str, tuple[str, str]] = {
     "failure": ("meshfree.failures", "meshfree.failure:Failure"),
     "time_step": ("meshfree.time_steps", "meshfree.timestepping:CourantTimeStep"),
     "integrator": ("meshfree.integrators", "meshfree.integrators:Integrator"),
+    "tangential_law": ("meshfree.tangential_laws", "meshfree.tangential:TangentialLaw"),
     "flow_stress": ("meshfree.flow_stresses", "meshfree.strength:FlowStress"),
 }
 

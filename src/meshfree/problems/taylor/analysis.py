@@ -277,8 +277,7 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
         "restarted_from_step": None if restart is None else restart.step,
         **at_stop,
         **account,
-        "anvil_friction": next((boundary.friction for boundary in simulation.boundaries
-                                if hasattr(boundary, "friction")), None),
+        "anvil_friction": _anvil_friction(simulation),
     }
     if "flow_work" in state:  # at the stop, with the energy account
         summary["plastic_work_check"] = plastic_work_check(simulation)
@@ -384,6 +383,18 @@ def reference_update_report(simulation) -> dict:
                                   "energy_jump_J": jump,
                                   "energy_jump_fraction": jump / simulation.initial_totals["energy"]},
             "detached_particles": int(np.count_nonzero(~simulation.workspace.attached))}
+
+
+def _anvil_friction(simulation):
+    """The anvil's coefficient of friction (0 where it is smooth), its tangential law's name
+    where that is not Coulomb's, or None without an anvil that takes one."""
+    from ...tangential import Coulomb
+
+    for boundary in simulation.boundaries:
+        if hasattr(boundary, "tangential") and hasattr(boundary, "friction"):
+            law = boundary.tangential
+            return 0.0 if law is None else law.coefficient if isinstance(law, Coulomb) else repr(law)
+    return None
 
 
 class AnvilImpulse:
