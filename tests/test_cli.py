@@ -5,6 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 import meshfree
 from meshfree.cli import main
 
@@ -45,6 +47,33 @@ def test_plot_makes_the_standard_figures_of_finished_runs_as_png_and_pdf(tmp_pat
             assert pdf.read_bytes()[:5] == b"%PDF-" and pdf.stat().st_size > 5_000
     assert main(["plot", str(taylor_run), "--formats", "svg"]) == 0
     assert (taylor_run / "figures" / "histories.svg").read_text().lstrip().startswith("<?xml")
+
+
+@pytest.mark.validation
+def test_after_meshfree_compile_the_presets_compile_nothing(tmp_path):
+    """On empty caches (numba's and meshfree's own, in a new process), `meshfree compile`
+    and then `meshfree taylor`'s whole test 7 and the Noh preset in another process: that one
+    compiles no function, so a newcomer who runs `meshfree compile` first waits for nothing
+    else. About 70 s. Fails when a loop a preset reaches only late in a run (a reference
+    update, say) is left out of `meshfree compile`'s runs."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    environment = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "MESHFREE_CACHE_DIR": str(tmp_path / "meshfree")}
+    subprocess.run([sys.executable, "-c", "from meshfree.cli import main; main(['compile'])"], env=environment,
+                   check=True, capture_output=True)
+    script = ("import json\n"
+              "from meshfree.compilation import CompilationMeter\n"
+              "from meshfree.problems import noh, taylor\n"
+              "with CompilationMeter() as meter:\n"
+              "    taylor.run(progress=False)\n"
+              "    noh.build().run(0.6, progress=False)\n"
+              "print(json.dumps([name for _, name in meter.compiled]))\n")
+    done = subprocess.run([sys.executable, "-c", script], env=environment, check=True, capture_output=True, text=True,
+                          cwd=tmp_path)
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == []
 
 
 def test_compile_fills_the_cache_and_a_run_announces_compilation_only_when_it_compiles(capsys):

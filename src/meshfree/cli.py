@@ -53,7 +53,8 @@ def _compile(arguments) -> int:
 
     start = time.perf_counter()
     with CompilationMeter() as meter:
-        taylor.build(radial_particles=5).run(1e-6, progress=False)
+        # A low reference-update threshold, so that the loops of an update compile too.
+        taylor.build(radial_particles=5, reference_update=0.995).run(1e-6, progress=False)
         taylor.build(radial_particles=5, formulation="updated").run(1e-7, progress=False)
         noh.build(particles=50).run(0.01, progress=False)
     print(f"meshfree compile: the Taylor (both formulations) and Noh presets ready in {time.perf_counter() - start:.1f} s; "
