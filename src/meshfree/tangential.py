@@ -56,9 +56,9 @@ class Coulomb(TangentialLaw):
     """Coulomb friction with stick and slip at the level of a kick's impulses (Moreau 1988,
     "Unilateral contact and dry friction in finite freedom dynamics", CISM Courses 302; the
     scheme of contact dynamics): over a kick the tangential speed falls by at most
-    ``coefficient`` times the normal impulse per unit mass J,
+    ``coefficient`` times the normal impulse per unit mass J::
 
-        |U_t'| = max(|U_t| - mu J, 0),
+        |U_t'| = max(|U_t| - mu J, 0)
 
     so that a particle sticks (U_t' = 0) where ``|U_t| <= mu J`` and slips otherwise."""
 
