@@ -33,7 +33,6 @@ __all__ = ["Rod", "TEST_TABLE", "TEST7_REFERENCE", "HOUSE_LEWIS", "FORMULATIONS"
            "PRESET_KEYS", "build", "house_lewis", "preset_scene", "preset_owners"]
 
 
-
 def _shipped_presets() -> tuple[str, ...]:
     """The names of the Taylor scene files shipped with the package, ``taylor_<name>.toml``,
     the default first."""
@@ -59,11 +58,6 @@ PRESET_VALUE = _PresetValue()
 #: (`meshfree.scenes.apply_overrides`); ``meshfree taylor``'s options map to the same keys.
 PRESET_KEYS = {"hourglass": "formulation.hourglass.coefficient", "reference_update": "formulation.reference_update",
                "friction": "boundaries.1.friction", "a_cs": "smoother.coefficient"}
-#: The anvil's coefficient of Coulomb friction for the variational formulation: the top of the
-#: range 0-0.3 over which it was measured, calibrated on House-Lewis test 7 alone (its face
-#: diameter falls monotonically with it) and kept for every rod (docs/taylor.md, "Friction at
-#: the anvil").
-ANVIL_FRICTION = 0.3
 
 
 def _read_table(name):
@@ -240,3 +234,10 @@ def _holds(document, key: str) -> bool:
         else:
             return False
     return True
+
+
+#: The anvil's coefficient of Coulomb friction for the variational formulation: the top of the
+#: range 0-0.3 over which it was measured, calibrated on House-Lewis test 7 alone (its face
+#: diameter falls monotonically with it) and kept for every rod (docs/taylor.md, "Friction at
+#: the anvil").
+ANVIL_FRICTION = preset_scene("variational")["boundaries"][1]["friction"]  # one value: the preset file's
