@@ -143,6 +143,39 @@ def test_the_hertz_contact_conserves_momentum_exactly(seed, dim):
         assert np.all(np.abs(moment) < 1e-12 * scale * 2e-3)
 
 
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), dim=st.sampled_from([1, 2, 3]), bodies=st.integers(1, 3),
+       gap=st.floats(-0.5e-3, 1.5e-3))
+def test_the_contact_searched_near_other_bodies_finds_every_pair_a_whole_search_does(seed, dim, bodies, gap):
+    """Clouds of 1-3 bodies, each shifted by ``gap`` along the first axis from the last (apart,
+    just touching or interpenetrating): the contact, which searches only the particles near
+    another body's box, gives the accelerations and energy of the Hertz law over a search of
+    every particle, to round-off of the force (the pairs are summed in another order)."""
+    from meshfree.contacts import _hertz
+    from meshfree.neighbors import find_neighbors
+
+    rng = np.random.default_rng(seed)
+    n = 30 * bodies
+    body = np.repeat(np.arange(bodies), 30).astype(float)
+    position = rng.uniform(0.0, 1e-3, (n, dim))
+    position[:, 0] += body * (1e-3 + gap)
+    radius = rng.uniform(0.1e-3, 0.3e-3, n)
+    mass = rng.uniform(1e-6, 2e-6, n)
+    state = mf.particles.ParticleState.allocate({"position", "mass", "density", "body", "contact_radius"},
+                                               particle_count=n, dim=dim)
+    state.fill({"position": position, "mass": mass, "density": 7830.0, "body": body, "contact_radius": radius})
+    contact = BodyContact(normal=Hertz(modulus=115e9))
+    acceleration = np.zeros((n, dim))
+    contact.add_acceleration(state, acceleration)
+    whole = find_neighbors(position, 2.0 * radius.max() * (1.0 + 1e-12))
+    expected = np.zeros((n, dim))
+    energy = _hertz(position, body, radius, mass, whole.offsets, whole.indices, 115e9, expected)
+    scale = max(float(np.abs(mass[:, None] * expected).max()), 1e-300)
+    assert np.abs(mass[:, None] * (acceleration - expected)).max() <= 1e-12 * scale
+    assert contact.energy_terms(state)["body contact"] == pytest.approx(energy, rel=1e-12, abs=1e-300)
+    assert (np.count_nonzero(expected) > 0) == (energy > 0.0)
+
+
 def test_the_hertz_force_is_the_gradient_of_its_potential():
     """Two particles of different bodies: the force equals minus the derivative of the
     energy term with respect to their distance (central difference, 1e-6 relative)."""

@@ -205,9 +205,21 @@ class BodyContact(Boundary):
         state.contact_radius[...] = self.radius_ratio * (state.mass / state.density) ** (1.0 / state.dim)
 
     def _pairs(self, state):
-        from .neighbors import find_neighbors
+        """The pairs closer than the largest contact diameter, searched among the particles
+        within that reach of another body's bounding box (`_near_other_bodies`: only they can
+        touch another body), as rows of every particle, empty for the others."""
+        from .neighbors import NeighborList, find_neighbors
 
-        return find_neighbors(state.position, 2.0 * float(state.contact_radius.max()) * (1.0 + 1e-12))
+        reach = 2.0 * float(state.contact_radius.max()) * (1.0 + 1e-12)
+        candidates = _near_other_bodies(state.position, state.body, reach)
+        offsets = np.zeros(state.particle_count + 1, dtype=np.int64)
+        if candidates.size == 0:
+            return NeighborList(offsets=offsets, indices=np.empty(0, dtype=np.int64))
+        local = find_neighbors(state.position[candidates], reach)
+        counts = np.zeros(state.particle_count, dtype=np.int64)
+        counts[candidates] = local.counts
+        np.cumsum(counts, out=offsets[1:])
+        return NeighborList(offsets=offsets, indices=candidates[local.indices])
 
     def add_acceleration(self, state, acceleration):
         pairs = self._pairs(state)
@@ -252,6 +264,23 @@ def _hertz(position, body, radius, mass, offsets, indices, modulus, acceleration
                     acceleration[i, a] += force * direction / mass[i]
                     acceleration[j, a] -= force * direction / mass[j]
     return total
+
+
+def _near_other_bodies(position, body, reach) -> np.ndarray:
+    """The particles (ascending) inside another body's bounding box widened by ``reach`` on
+    every side. A particle within ``reach`` of a particle of another body is one of them, and
+    so is its partner, since each lies within ``reach`` of the other's box; the others cannot
+    touch another body. O(particles x bodies)."""
+    labels = np.unique(body)
+    near = np.zeros(body.size, dtype=bool)
+    if labels.size < 2:
+        return np.flatnonzero(near)
+    for label in labels:
+        own = body == label
+        lower = position[own].min(axis=0) - reach
+        upper = position[own].max(axis=0) + reach
+        near |= ~own & np.all((position >= lower) & (position <= upper), axis=1)
+    return np.flatnonzero(near)
 
 
 _NO_ACCELERATION = np.empty((0, 1))
