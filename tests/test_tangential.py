@@ -9,6 +9,7 @@ anvil's impulse is checked by hand in `tests/test_boundaries.py`)."""
 
 from __future__ import annotations
 
+import attrs
 import numpy as np
 import pytest
 from attrs import frozen
@@ -154,8 +155,12 @@ def test_the_scene_files_tangential_table_builds_the_anvil_friction_does():
     del document["boundaries"][1]["friction"]
     document["boundaries"][1]["tangential"] = {"kind": "coulomb", "coefficient": 0.3}
     built = build_scene(document, name="tangential.toml").simulation
-    assert built.boundaries[1] == RigidAnvil(axis=1, position=0.0, mirror=True, friction=0.3)
-    assert built.boundaries[1].tangential == Coulomb(coefficient=0.3)
+    anvil = built.boundaries[1]
+    assert anvil.friction_law == RigidAnvil(axis=1, position=0.0, mirror=True, friction=0.3).friction_law
+    assert anvil.friction_law == Coulomb(coefficient=0.3)
+    assert anvil.needs_hooks == RigidAnvil(axis=1, position=0.0, mirror=True, friction=0.3).needs_hooks
+    # The shorthand evolves like any parameter: friction 0 makes a friction anvil smooth.
+    assert attrs.evolve(RigidAnvil(mirror=True, friction=0.3), friction=0.0).friction_law is None
 
 
 def test_a_law_without_a_kernel_and_two_spellings_of_one_friction_are_refused():

@@ -312,17 +312,22 @@ class RigidAnvil(Boundary):
     removes_kinetic_energy: ClassVar[bool] = True
 
     def __attrs_post_init__(self):
-        if self.friction > 0.0:
-            if self.tangential is not None:
-                raise ValueError(f"RigidAnvil takes friction={self.friction:g} (short for tangential=Coulomb("
-                                 f"coefficient={self.friction:g})) or tangential={self.tangential!r}, not both")
-            object.__setattr__(self, "tangential", Coulomb(coefficient=self.friction))
-        elif isinstance(self.tangential, Coulomb):  # one anvil, one spelling: friction is its coefficient
-            object.__setattr__(self, "friction", self.tangential.coefficient)
-        if self.tangential is not None and not self.mirror:
+        if self.friction > 0.0 and self.tangential is not None:
+            raise ValueError(f"RigidAnvil takes friction={self.friction:g} (short for tangential=Coulomb("
+                             f"coefficient={self.friction:g})) or tangential={self.tangential!r}, not both")
+        if self.friction_law is not None and not self.mirror:
             given = f"friction={self.friction:g}" if self.friction > 0.0 else f"tangential={self.tangential.name}"
             raise ValueError(f"RigidAnvil({given}) needs mirror=True: friction acts on the "
                              f"reaction of a mirrored contact (the variational solid's anvil)")
+
+    @property
+    def friction_law(self) -> TangentialLaw | None:
+        """The law that acts along the plane: ``tangential``, or ``Coulomb(coefficient=friction)``
+        where ``friction`` > 0, or None (smooth). The two spellings are kept as given, so that
+        ``attrs.evolve(anvil, friction=0.0)`` makes a smooth anvil of one with ``friction``."""
+        if self.tangential is not None:
+            return self.tangential
+        return Coulomb(coefficient=self.friction) if self.friction > 0.0 else None
 
     @property
     def needs_hooks(self):
@@ -334,13 +339,13 @@ class RigidAnvil(Boundary):
             hooks |= {"mirror_plane", "add_acceleration"}
         else:
             hooks.add("adjust_stress")
-        if self.tangential is not None:
+        if self.friction_law is not None:
             hooks |= {"apply_friction", "energy_terms"}
         return frozenset(hooks)
 
     @property
     def provides(self):
-        return frozenset({"in_contact", "contact_reaction", "friction_heat"} if self.tangential is not None
+        return frozenset({"in_contact", "contact_reaction", "friction_heat"} if self.friction_law is not None
                          else {"in_contact"})
 
     @property
@@ -367,7 +372,7 @@ class RigidAnvil(Boundary):
         contact condition removes the approach velocity. ``step_heat`` (per particle, J/kg)
         receives this kick's friction heat, which is added to ``friction_heat``; ``impulse``
         (per component) receives the momentum it changed. Returns the heat [J]."""
-        law, normal = self.tangential, np.zeros(state.dim)
+        law, normal = self.friction_law, np.zeros(state.dim)
         normal[self.axis] = 1.0
         # The heat is booked from the half-step velocity here (not centred): no acceleration read.
         return law.loops().plane_friction(state.velocity, _NO_ACCELERATION, state.mass, state.in_contact,
@@ -376,7 +381,7 @@ class RigidAnvil(Boundary):
 
     def add_acceleration(self, state, acceleration):
         if self.mirror:
-            reaction = state.contact_reaction if self.tangential is not None else _NO_REACTION
+            reaction = state.contact_reaction if self.friction_law is not None else _NO_REACTION
             _hold_or_release(acceleration, state.in_contact, state.deviatoric_stress, state.pressure, self.axis,
                              reaction)
 
@@ -396,7 +401,7 @@ class RigidAnvil(Boundary):
                 stress[contact, other, self.axis] = 0.0
 
     def energy_terms(self, state):
-        if self.tangential is not None:
+        if self.friction_law is not None:
             return {"friction_heat": float(np.dot(state.mass, state.friction_heat))}
         return {}
 

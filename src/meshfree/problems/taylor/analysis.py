@@ -391,8 +391,8 @@ def _anvil_friction(simulation):
     from ...tangential import Coulomb
 
     for boundary in simulation.boundaries:
-        if hasattr(boundary, "tangential") and hasattr(boundary, "friction"):
-            law = boundary.tangential
+        if hasattr(boundary, "friction_law"):
+            law = boundary.friction_law
             return 0.0 if law is None else law.coefficient if isinstance(law, Coulomb) else repr(law)
     return None
 
