@@ -1,8 +1,8 @@
-"""Template (`meshfree.specialise`) of the friction loops of the contacts.
+"""Template (`meshfree.specialise`) of the friction loop of the contacts.
 
 Its free name ``slip(tangential_speed, normal_impulse, parameters) -> speed`` is a tangential
 law's `meshfree.tangential.TangentialLaw.slip_kernel`, bound for each law by
-`TangentialLaw.loops`. Each loop keeps the direction of a particle's tangential velocity, sets
+`TangentialLaw.loops`. The loop keeps the direction of a particle's tangential velocity, sets
 its magnitude to the law's speed held to [0, the speed before], and books the kinetic energy
 removed as that particle's heat. Nothing here is compiled on import.
 """

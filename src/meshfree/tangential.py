@@ -11,8 +11,8 @@ the kick per unit mass [m/s], as the contact measures it (`meshfree.boundaries.R
 `meshfree.contacts.Contact`). The contact keeps the direction of the particle's tangential
 velocity and sets its magnitude to the speed returned, held to [0, ``tangential_speed``]: a
 tangential law only removes kinetic energy, and the contact books what it removes as heat of
-that particle. The loops that apply a law are written once (`meshfree._friction_loops`) and
-compiled for each law's kernel; both contacts, and any law a plugin adds, run them.
+that particle. The loop that applies a law is written once (`meshfree._friction_loops`) and
+compiled for each law's kernel; both contacts, and any law a plugin adds, run it.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ class TangentialLaw(abc.ABC):
         return type(self).__name__
 
     def loops(self):
-        """The friction loops compiled with this law's kernel (`meshfree._friction_loops`)."""
+        """The friction loop compiled with this law's kernel (`meshfree._friction_loops`)."""
         return specialised("meshfree._friction_loops", (("slip", type(self).slip_kernel),))
 
 
