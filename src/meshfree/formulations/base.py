@@ -108,14 +108,14 @@ class Workspace(abc.ABC):
     #: their ``add_acceleration`` returned, `add_boundary_accelerations`), or None before it.
     boundary_force = None
 
-    def add_boundary_accelerations(self, boundaries, state, out) -> None:
-        """Each boundary's force over mass added to ``out`` (``add_acceleration``), and their
-        net force kept in `boundary_force`, so that a diagnostic reads the force the step
-        applied instead of evaluating the boundaries again."""
+    def add_boundary_accelerations(self, state, out) -> None:
+        """Each boundary's force over mass added to ``out`` (``add_acceleration``, over the
+        workspace's ``boundaries``), and their net force kept in `boundary_force`, so that a
+        diagnostic reads the force the step applied instead of evaluating the boundaries again."""
         if self.boundary_force is None or self.boundary_force.size != out.shape[1]:
             self.boundary_force = np.zeros(out.shape[1])
         self.boundary_force[...] = 0.0
-        for boundary in boundaries:
+        for boundary in self.boundaries:
             force = boundary.add_acceleration(state, out)
             if force is not None:
                 self.boundary_force += force

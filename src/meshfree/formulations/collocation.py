@@ -199,7 +199,7 @@ class CollocationWorkspace(Workspace):
             state, self.derivatives, self.geometry, self.on_axis, self.viscous[0],
             lambda stress: self._adjust_stress(state, stress),
         )
-        self.add_boundary_accelerations(self.boundaries, state, out)
+        self.add_boundary_accelerations(state, out)
 
     def _adjust_stress(self, state, stress) -> None:
         for boundary in self.boundaries:

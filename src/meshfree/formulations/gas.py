@@ -188,7 +188,7 @@ class GasWorkspace(CollocationWorkspace):
         pairs = self._pairs
         _gas_acceleration(state.density, state.pressure, self.inverse_deformation, pairs["offsets"], pairs["source"],
                           pairs["gradient"], self.viscous_acceleration, self._viscous_on, out)
-        self.add_boundary_accelerations(self.boundaries, state, out)
+        self.add_boundary_accelerations(state, out)
 
     def _smooth(self, state) -> None:
         pairs, smoother = self._pairs, self.smoother

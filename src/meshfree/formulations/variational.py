@@ -498,7 +498,7 @@ class SolidWorkspace(Workspace):
                 self.transpose_weights, self.part_sign, self.part_shift, self.owner_record, self.hourglass_sum,
                 self.hourglass_scale, hourglass, state.mass, out,
             )
-            self.add_boundary_accelerations(self.boundaries, state, out)
+            self.add_boundary_accelerations(state, out)
             return
         _weighted_stress(
             state.deviatoric_stress, state.pressure, self.viscous_pressure, self.inverse_deformation,
@@ -512,7 +512,7 @@ class SolidWorkspace(Workspace):
             self.hoop_force, self.hourglass_sum, self.hourglass_scale, hourglass,
             state.mass, self.on_axis, self.axisymmetric, out,
         )
-        self.add_boundary_accelerations(self.boundaries, state, out)
+        self.add_boundary_accelerations(state, out)
 
     def after_step(self, state) -> None:
         """The boundaries' end-of-step changes (an anvil's releases and re-contacts, whose

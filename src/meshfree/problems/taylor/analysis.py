@@ -16,6 +16,7 @@ from ...accounts import accounts
 from ...callbacks import AllOf, History, KineticEnergyBelow, PlasticWorkSettled, Snapshots
 from ...formulations import VariationalSolid
 from ...setups import rod_lattice
+from ...tangential import Coulomb
 from .scene import build, house_lewis
 
 __all__ = ["RodIdentity", "AnvilImpulse", "MeasureWindow", "undeformed_length", "undeformed_length_plastic",
@@ -388,8 +389,6 @@ def reference_update_report(simulation) -> dict:
 def _anvil_friction(simulation):
     """The anvil's coefficient of friction (0 where it is smooth), its tangential law's name
     where that is not Coulomb's, or None without an anvil that takes one."""
-    from ...tangential import Coulomb
-
     for boundary in simulation.boundaries:
         if hasattr(boundary, "friction_law"):
             law = boundary.friction_law
