@@ -18,6 +18,9 @@ class _Simulation:
     def totals(self):
         return {"kinetic_energy": float(0.5 * (self.state.mass * (self.state.velocity**2).sum(axis=1)).sum())}
 
+    def body_total(self, name):  # (the totals a stop criterion reads, as `Simulation` gives them)
+        return float(np.dot(self.state.mass, self.state.arrays[name]))
+
     def advance(self, dt, work_rate, speed):
         self.state.time += dt
         self.state.step += 1

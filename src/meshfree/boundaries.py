@@ -52,6 +52,11 @@ class Boundary(Component):
 
     #: Fields the boundary sets itself at time 0 (no initial value needed).
     provides: ClassVar[frozenset[str]] = frozenset()
+    #: Whether each call reads and writes each particle's own fields alone (no particle's
+    #: condition depends on another's), so that the boundary may act on a part of the body
+    #: held by one process of a parallel run (`meshfree.parallel`). Default False: a boundary
+    #: must say so.
+    particle_local: ClassVar[bool] = False
 
     @property
     def needs_hooks(self) -> frozenset[str]:
@@ -105,6 +110,8 @@ class SymmetryAxis(Boundary):
     needs it). Off by
     default.
     """
+
+    particle_local: ClassVar[bool] = True
 
     mirror: bool = field(default=False, validator=boolean)
 
@@ -221,6 +228,8 @@ class SymmetryPlane(Boundary):
     plane (`meshfree.geometry.tributary_widths`), so that the masses and energies are those of
     the modelled part. No image is made for a particle on the plane (it is its own)."""
 
+    particle_local: ClassVar[bool] = True
+
     axis: int = field(validator=_plane_axis)
     position: float = field(default=0.0, converter=float, validator=_finite)
 
@@ -300,6 +309,8 @@ class RigidAnvil(Boundary):
     in contact (``friction_heat``, J/kg; its own line of the energy account), raising their
     temperature (`Material.deposit_heat`).
     """
+
+    particle_local: ClassVar[bool] = True
 
     axis: int = field(default=1, validator=_plane_axis)
     position: float = field(default=0.0, converter=float, validator=_finite)
@@ -429,6 +440,8 @@ class PenaltyAnvil(Boundary):
     ``2 sigma / (stiffness rho c**2)`` smoothing lengths squared over a spacing (about 1 % of
     a spacing for steel at 3 GPa). ``in_contact`` records where the penetration is positive.
     """
+
+    particle_local: ClassVar[bool] = True
 
     axis: int = field(default=1, validator=_plane_axis)
     position: float = field(default=0.0, converter=float, validator=_finite)

@@ -26,6 +26,11 @@ class History:
         self.rows: list[tuple[float, ...]] = []
         self(simulation, force=True)
 
+    def observes(self, state) -> bool:
+        """Whether a call after this step records a row (a parallel run gathers the body for
+        those steps alone, `meshfree.parallel.DistributedRun`)."""
+        return state.step % self.every == 0
+
     def __call__(self, simulation, force: bool = False) -> None:
         if not force and simulation.state.step % self.every:
             return
@@ -52,6 +57,10 @@ class Snapshots:
         self.fields = tuple(fields)
         self.taken: dict[float, dict[str, np.ndarray]] = {}
 
+    def observes(self, state) -> bool:
+        """Whether a call after this step takes a snapshot (`History.observes`)."""
+        return bool(self.pending) and state.time >= self.pending[0] * (1 - 1e-9)
+
     def __call__(self, simulation) -> None:
         state = simulation.state
         while self.pending and state.time >= self.pending[0] * (1 - 1e-9):
@@ -69,7 +78,9 @@ class Snapshots:
 
 class PlasticWorkSettled:
     """True once the body's plastic work has grown by less than ``tolerance`` (relative) over
-    the last ``window`` seconds: the deformation has finished."""
+    the last ``window`` seconds: the deformation has finished. It reads the plastic work
+    through ``simulation.body_total`` (`meshfree.simulation.Simulation.body_total`), so that a
+    parallel run gives it the whole body's (`meshfree.parallel.PartOfBody`)."""
 
     def __init__(self, window: float = 5e-6, tolerance: float = 1e-3):
         self.window, self.tolerance = window, tolerance
@@ -80,7 +91,7 @@ class PlasticWorkSettled:
     def __call__(self, simulation) -> bool:
         state = simulation.state
         self.times.append(state.time)
-        self.work.append(float(np.dot(state.mass, state.plastic_work)))
+        self.work.append(simulation.body_total("plastic_work"))
         if state.time < 2.0 * self.window or self.work[-1] <= 0.0:
             return False
         earlier = int(np.searchsorted(self.times, state.time - self.window))

@@ -241,17 +241,17 @@ def _restart_checkpoint(arguments, output, scene):
     return checkpoint
 
 
-def _start(simulation, checkpoint, outputs, end_time, output, stop_when=None) -> None:
+def _start(simulation, checkpoint, outputs, end_time, output, stop_when=None, writer=True) -> None:
     """Continue from ``checkpoint`` (with the outputs' and the stop criterion's memory) or
-    write the outputs' state at time 0; refuse an end time that is not ahead. Nothing is
-    written before the checks."""
+    write the outputs' state at time 0 (``writer``: the process that writes, in a parallel
+    run); refuse an end time that is not ahead. Nothing is written before the checks."""
     if checkpoint is not None:
         simulation.restore(checkpoint, callbacks=outputs, stop_when=stop_when)
     if not simulation.state.time < end_time < np.inf:
         after = "0" if checkpoint is None else f"the checkpoint's t = {simulation.state.time!r}"
         raise ConfigurationError(f"--end-time must be a finite time after {after}, got {end_time!r}")
     output.mkdir(parents=True, exist_ok=True)
-    if checkpoint is None:
+    if checkpoint is None and writer:
         for series in outputs:
             series(simulation)  # the state at time 0
 
@@ -343,9 +343,12 @@ def _taylor_scene(arguments) -> dict:
 def _taylor(arguments) -> int:
     import json
 
+    from .parallel.communicator import world
     from .problems import taylor
     from .simulation import SimulationUnstable
 
+    communicator = world()  # several processes under mpiexec: the run is shared (docs/parallel.md)
+    writer = communicator.rank == 0
     scene = _taylor_scene(arguments)
     output = _output_of(arguments, "output/taylor")
     end_time = scene.pop("end_time")
@@ -363,12 +366,16 @@ def _taylor(arguments) -> int:
     try:
         simulation, summary, history, snapshots = taylor.run(
             **scene, simulation=simulation, end_time=end_time, progress=not arguments.quiet, restart=checkpoint,
-            outputs=outputs,
+            outputs=outputs, communicator=communicator,
             **_checkpointing(arguments, output, recorded))
     except SimulationUnstable as error:
-        (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)}, indent=2) + "\n")
-        print(f"Taylor run stopped: {error}", file=sys.stderr)
+        if writer:
+            (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)},
+                                                            indent=2) + "\n")
+            print(f"Taylor run stopped: {error}", file=sys.stderr)
         return 1
+    if not writer:
+        return 0
     paths = taylor.write_outputs(simulation, summary, history, snapshots, output)
     print(taylor.text_report(summary))
     print("wrote " + ", ".join(str(p) for p in paths))
@@ -377,12 +384,18 @@ def _taylor(arguments) -> int:
 
 def _run(arguments) -> int:
     """Any scene file: build, check, run, write summary.json, final_state.npz and the outputs
-    the scene or the options ask for."""
+    the scene or the options ask for. Started on several processes (``mpiexec -n N meshfree
+    run SCENE``), every process builds the scene and the run is shared among them
+    (`meshfree.parallel.DistributedRun`); process 0 writes the outputs, of the whole body."""
     import json
 
     from .accounts import accounts
+    from .parallel.communicator import world
     from .scenes import SceneError, load_scene, parse_override
     from .simulation import SimulationUnstable
+
+    communicator = world()
+    writer = communicator.rank == 0
 
     scene_path = Path(arguments.scene)
     output = _output_of(arguments, f"output/{scene_path.stem}")
@@ -399,23 +412,35 @@ def _run(arguments) -> int:
     checkpoint = _restart_checkpoint(arguments, output, recorded)
     outputs = _vtk_outputs(arguments, output, every=scene.vtk_every, revolve=scene.vtk_revolve)
     stop = scene.stop_when()
-    _start(simulation, checkpoint, outputs, end_time, output, stop_when=stop)
+    _start(simulation, checkpoint, outputs, end_time, output, stop_when=stop, writer=writer)
     start = time.perf_counter()
     try:
-        simulation.run(end_time, progress=not arguments.quiet, callbacks=outputs, stop_when=stop,
-                       **_checkpointing(arguments, output, recorded))
+        if communicator.size > 1:
+            from .parallel import DistributedRun
+
+            DistributedRun(simulation, communicator).run(end_time, progress=not arguments.quiet,
+                                                         callbacks=outputs if writer else [], stop_when=stop,
+                                                         **_checkpointing(arguments, output, recorded))
+        else:
+            simulation.run(end_time, progress=not arguments.quiet, callbacks=outputs, stop_when=stop,
+                           **_checkpointing(arguments, output, recorded))
     except SimulationUnstable as error:
-        (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)}, indent=2) + "\n")
-        print(f"run stopped: {error}", file=sys.stderr)
+        if writer:
+            (output / "summary.json").write_text(json.dumps({"status": "unstable", "message": str(error)},
+                                                            indent=2) + "\n")
+            print(f"run stopped: {error}", file=sys.stderr)
         return 1
     wall = time.perf_counter() - start
+    if not writer:
+        return 0
     for series in outputs:
         series.close(simulation)
     state = simulation.state
     summary = {"status": "finished", "scene": str(scene_path), "particles": state.particle_count, "steps": state.step,
                "end_time": state.time, "stop_reason": stop.reason if stop is not None and state.time < end_time
                else f"end time {end_time:g} s reached", "wall_seconds": wall,
-               "restarted_from_step": None if checkpoint is None else checkpoint.step, **accounts(simulation)}
+               "restarted_from_step": None if checkpoint is None else checkpoint.step, "processes": communicator.size,
+               **accounts(simulation)}
     (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     state.save(output / "final_state.npz")
     print(f"{scene_path.name}: {state.particle_count} particles, {state.step} steps to t = {state.time:.6g} s in "

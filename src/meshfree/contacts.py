@@ -26,6 +26,8 @@ opposite, so that it conserves linear and angular momentum exactly, with a poten
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numba
 import numpy as np
 from attrs import field, frozen, validators
@@ -87,6 +89,8 @@ class Contact(Boundary):
     """A body against a rigid ``surface`` (module docstring): the ``normal`` law's force, and
     the ``tangential`` law's friction where one is given. ``in_contact`` is 1 where a
     particle has passed through the surface."""
+
+    particle_local: ClassVar[bool] = True
 
     surface: Plane = field(validator=validators.instance_of(Plane))
     normal: Penalty = field(factory=Penalty, validator=validators.instance_of(Penalty))

@@ -60,6 +60,11 @@ class VTKSeries:
         self.next_time = 0.0
 
     # ------------------------------------------------------------------ the callback
+    def observes(self, state) -> bool:
+        """Whether a call after this step writes a file (a parallel run gathers the body for
+        those steps alone, `meshfree.parallel.DistributedRun`)."""
+        return state.time >= self.next_time * (1.0 - 1e-12)
+
     def __call__(self, simulation) -> None:
         state = simulation.state
         if state.time >= self.next_time * (1.0 - 1e-12):

@@ -240,6 +240,18 @@ class Simulation:
         """Kinetic energy [J], with the velocity synchronised with the positions."""
         return self.integrator.kinetic_energy(self.state)
 
+    def summed(self, value):
+        """The sum over the processes that hold the body of ``value``, a sum over this
+        process's particles: here the value itself (one process holds the body;
+        `meshfree.parallel.PartOfBody` sums it over the processes of a parallel run)."""
+        return value
+
+    def body_total(self, name: str) -> float:
+        """The body's total of the specific field ``name`` (per unit mass): sum m f, e.g. the
+        plastic work [J] of ``plastic_work``. A stop criterion reads totals through this and
+        `totals`, so that in a parallel run (`meshfree.parallel`) it reads the whole body's."""
+        return float(np.dot(self.state.mass, self.state.arrays[name]))
+
     def energy_account(self) -> dict[str, float]:
         """Every energy term [J]: ``kinetic`` (velocity synchronised with the positions), the
         material's terms (e.g. ``elastic``, ``plastic_work``), the formulation's (the heat of
@@ -340,18 +352,8 @@ class Simulation:
         parameters) to check a restart against; the newest ``keep_checkpoints`` are kept.
         `restore` continues from one."""
         state, workspace = self.state, self.workspace
-        if not (math.isfinite(end_time) and end_time > state.time):
-            raise ValueError(f"end_time must be a finite time after t = {state.time}, got {end_time!r}")
-        next_checkpoint = None
-        if checkpoint_every is not None:
-            if not (isinstance(checkpoint_every, (int, float)) and math.isfinite(checkpoint_every)
-                    and checkpoint_every > 0.0):
-                raise ValueError(f"checkpoint_every must be a positive time in seconds, got {checkpoint_every!r}")
-            if checkpoint_directory is None:
-                raise ValueError("checkpoint_every needs a checkpoint_directory to write to")
-            if not (isinstance(keep_checkpoints, int) and keep_checkpoints >= 1):
-                raise ValueError(f"keep_checkpoints must be a positive number, got {keep_checkpoints!r}")
-            next_checkpoint = (math.floor(state.time / checkpoint_every) + 1) * checkpoint_every
+        next_checkpoint = first_checkpoint(state.time, end_time, checkpoint_every, checkpoint_directory,
+                                           keep_checkpoints)
         workspace.begin_run(state)  # before the copies: it may change the state (positions moved by hand)
         bar = _progress_bar(progress, state.time, end_time, state.particle_count, state.step, stop_when)
         finished = stopping = False
@@ -414,7 +416,7 @@ class Simulation:
                         and dt == stable_dt):
                     self.checkpoint(checkpoint_directory, callbacks=callbacks, stop_when=stop_when,
                                     scene=checkpoint_scene, keep=keep_checkpoints)
-                    next_checkpoint = (math.floor(state.time / checkpoint_every * (1.0 + 1e-12)) + 1) * checkpoint_every
+                    next_checkpoint = following_checkpoint(state.time, checkpoint_every)
                 if stopping:
                     break
             finished = stopping or not state.time < end_time * (1.0 - 1e-12)
@@ -480,6 +482,27 @@ class Simulation:
 
 
 @functools.cache
+def first_checkpoint(time, end_time, checkpoint_every, checkpoint_directory, keep_checkpoints):
+    """The time of a run's first checkpoint (None without ``checkpoint_every``), after checking
+    the run's end time and checkpoint options (`Simulation.run`)."""
+    if not (math.isfinite(end_time) and end_time > time):
+        raise ValueError(f"end_time must be a finite time after t = {time}, got {end_time!r}")
+    if checkpoint_every is None:
+        return None
+    if not (isinstance(checkpoint_every, (int, float)) and math.isfinite(checkpoint_every) and checkpoint_every > 0.0):
+        raise ValueError(f"checkpoint_every must be a positive time in seconds, got {checkpoint_every!r}")
+    if checkpoint_directory is None:
+        raise ValueError("checkpoint_every needs a checkpoint_directory to write to")
+    if not (isinstance(keep_checkpoints, int) and keep_checkpoints >= 1):
+        raise ValueError(f"keep_checkpoints must be a positive number, got {keep_checkpoints!r}")
+    return (math.floor(time / checkpoint_every) + 1) * checkpoint_every
+
+
+def following_checkpoint(time, checkpoint_every):
+    """The time of the checkpoint after one written at ``time``."""
+    return (math.floor(time / checkpoint_every * (1.0 + 1e-12)) + 1) * checkpoint_every
+
+
 def _thread_pools() -> ThreadpoolController:
     """The process's native thread pools (BLAS, OpenMP), inspected once: numpy's BLAS is
     loaded with numpy, before any simulation runs."""

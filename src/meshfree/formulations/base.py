@@ -115,10 +115,19 @@ class Workspace(abc.ABC):
         if self.boundary_force is None or self.boundary_force.size != out.shape[1]:
             self.boundary_force = np.zeros(out.shape[1])
         self.boundary_force[...] = 0.0
+        state, _ = self.boundary_view(state)
+        out = out[:state.particle_count]
         for boundary in self.boundaries:
             force = boundary.add_acceleration(state, out)
             if force is not None:
                 self.boundary_force += force
+
+    def boundary_view(self, state):
+        """(state, on_axis) of the particles the boundaries act on: here all of them. A
+        process that holds a part of the body with a halo of its neighbours' particles
+        (`meshfree.parallel`) gives its own particles alone, so that a boundary acts on each
+        particle once and its accounts count each once."""
+        return state, self.on_axis
 
     @abc.abstractmethod
     def constrain_velocity(self, state, kick: float = 0.0) -> None: ...

@@ -390,10 +390,11 @@ class SolidWorkspace(Workspace):
 
     # ------------------------------------------------------------------ the system interface
     def constrain_velocity(self, state, kick=0.0) -> None:
+        state, on_axis = self.boundary_view(state)
         for boundary in self.boundaries:
             if "apply_friction" in boundary.needs_hooks:
                 self._friction(state, boundary, kick)
-            removed = boundary.constrain_velocity(state, self.on_axis)
+            removed = boundary.constrain_velocity(state, on_axis)
             if getattr(boundary, "removes_kinetic_energy", False):
                 self._account_removal("the anvil's contact condition", boundary.axis, removed)
 
@@ -401,8 +402,8 @@ class SolidWorkspace(Workspace):
         """A contact's friction over this kick (`RigidAnvil.apply_friction`,
         `meshfree.contacts.Contact.apply_friction`), its heat deposited in the particles in
         contact and its impulse in `constraint_impulse`."""
-        if self.friction_step_heat is None:
-            self.friction_step_heat = np.zeros(self.real_count)
+        if self.friction_step_heat is None or self.friction_step_heat.size != state.particle_count:
+            self.friction_step_heat = np.zeros(state.particle_count)
             self.friction_impulse = np.zeros(self.constraint_impulse.size)
         if anvil.apply_friction(state, kick, self.friction_step_heat, self.friction_impulse):
             self.material.deposit_heat(state, self.friction_step_heat)
@@ -523,19 +524,21 @@ class SolidWorkspace(Workspace):
             # side, which is itself at -R with -U_R.
             _through_the_axis(state.position, state.velocity, self.attached)
         removing = self.mirrored_contact is not None
+        view, on_axis = self.boundary_view(state)
         for boundary in self.boundaries:
-            removed = boundary.after_step(state, self.on_axis)
+            removed = boundary.after_step(view, on_axis)
             if getattr(boundary, "removes_kinetic_energy", False):
                 self._account_removal("the anvil's re-contacts", boundary.axis, removed)
         threshold = self.formulation.reference_update
-        distorted = threshold is not None and self.least_stretch < threshold
+        distorted = threshold is not None and self.least_of_all(self.least_stretch) < threshold
         contact_changed = False
         if removing:
             # A change of contact waits up to CONTACT_BATCH_STEPS steps for the images, so that
             # a face that lifts off or lands over a few steps is rebuilt once rather than once
             # a particle (meanwhile a released particle keeps its images, and a landed one is
             # held on the plane without them).
-            if self.contact_pending_since is None and _contact_changed(state.in_contact, self.mirrored_contact):
+            if self.contact_pending_since is None and self.any_of_all(
+                    _contact_changed(view.in_contact, self.mirrored_contact[:view.particle_count])):
                 self.contact_pending_since = state.step
             contact_changed = (self.contact_pending_since is not None
                                and state.step - self.contact_pending_since >= CONTACT_BATCH_STEPS)
@@ -546,9 +549,20 @@ class SolidWorkspace(Workspace):
             # pressure, and removing it under pressure would hand its neighbours the force of a
             # stress that no longer has a body, measured to make more energy than the impact.)
             eroded = _erode_folded(self.folded, state.damage, self.attached)
-        if ((distorted or contact_changed or eroded) and not _any_unfailed_fold(self.folded, self.attached)
-                and _physical(state.position, state.density, state.smoothing_length)):
+        eroded = self.any_of_all(eroded)
+        if ((distorted or contact_changed or eroded)
+                and not self.any_of_all(_any_unfailed_fold(self.folded, self.attached))
+                and not self.any_of_all(not _physical(state.position, state.density, state.smoothing_length))):
             self.update_reference(state)  # (a state gone non-physical is the health check's to report)
+
+    def least_of_all(self, value: float) -> float:
+        """The least of ``value`` over every process that holds a part of the body: here the
+        value itself (one process holds it all; `meshfree.parallel` reduces it)."""
+        return value
+
+    def any_of_all(self, flag) -> bool:
+        """Whether ``flag`` holds on any process that holds a part of the body (`least_of_all`)."""
+        return bool(flag)
 
     def update_reference(self, state) -> None:
         """Make the current configuration the reference (module docstring): positions, ring

@@ -201,14 +201,17 @@ def tail_velocity_drop(history: History, fraction: float = 0.01) -> float | None
 
 def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress: bool = True,
         history_every: int = 10, drift_time: float = DRIFT_TIME, simulation=None, checkpoint_every=None,
-        checkpoint_directory=None, checkpoint_scene=None, restart=None, outputs=(), **scene):
+        checkpoint_directory=None, checkpoint_scene=None, restart=None, outputs=(), communicator=None, **scene):
     """Build (``scene`` are the keywords of `build`) and run one Taylor impact; ``simulation``
     is the scene already built from the same keywords, if the caller has it.
 
     ``checkpoint_every`` (simulated seconds), ``checkpoint_directory`` and ``checkpoint_scene``
     are those of `Simulation.run`; ``restart`` is a `meshfree.checkpoints.Checkpoint` of the
     same scene to continue from (with the histories and the stop criterion's memory), and the
-    outputs are those of the uninterrupted run.
+    outputs are those of the uninterrupted run. With a ``communicator`` of several processes
+    (`meshfree.parallel.world` under ``mpiexec``), each of which calls this with the same
+    keywords, the run is shared among them (`meshfree.parallel.DistributedRun`); process 0
+    writes the ``outputs``, and its summary is the one to report.
 
     Without ``end_time`` the run stops when the plastic work has settled (less than 0.1 %
     growth over 5 us) and the kinetic energy is below 2 % of the initial energy, at
@@ -238,16 +241,23 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
     callbacks = [impulse, history, snapshots, *outputs]
     if restart is not None:
         simulation.restore(restart, callbacks=callbacks, stop_when=stop)
-    else:
+    runner, writer = simulation, True
+    if communicator is not None and communicator.size > 1:
+        from ...parallel import DistributedRun
+
+        runner, writer = DistributedRun(simulation, communicator), communicator.rank == 0
+        if not writer:
+            callbacks = [impulse, history, snapshots]  # the outputs' files are process 0's
+    if restart is None and writer:
         for output in outputs:
             output(simulation)  # the state at time 0
     first_step = simulation.state.step
     start = clock.perf_counter()
-    simulation.run(end_time if end_time is not None else maximum_time, progress="us" if progress is True else progress,
-                   callbacks=callbacks, stop_when=stop, checkpoint_every=checkpoint_every,
-                   checkpoint_directory=checkpoint_directory, checkpoint_scene=checkpoint_scene)
+    runner.run(end_time if end_time is not None else maximum_time, progress="us" if progress is True else progress,
+               callbacks=callbacks, stop_when=stop, checkpoint_every=checkpoint_every,
+               checkpoint_directory=checkpoint_directory, checkpoint_scene=checkpoint_scene)
     wall = clock.perf_counter() - start
-    for output in outputs:
+    for output in outputs if writer else ():
         if hasattr(output, "close"):
             output.close(simulation)
     history(simulation, force=True)
@@ -276,6 +286,7 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
         "wall_seconds": wall,
         "particle_steps_per_second": state.particle_count * (steps - first_step) / wall,
         "restarted_from_step": None if restart is None else restart.step,
+        "processes": 1 if communicator is None else communicator.size,
         **at_stop,
         **account,
         "anvil_friction": _anvil_friction(simulation),
@@ -287,8 +298,7 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
     if drift_time > 0.0 and end_time is None:
         window = MeasureWindow(at_stop)
         for sample in range(1, WINDOW_SAMPLES + 1):
-            simulation.run(stop_time + drift_time * sample / WINDOW_SAMPLES, progress=False,
-                           callbacks=[impulse, history])
+            runner.run(stop_time + drift_time * sample / WINDOW_SAMPLES, progress=False, callbacks=[impulse, history])
             window.add(measures(simulation, identity))
         summary.update(window.report())
         summary["drift_time_us"] = drift_time * 1e6
@@ -407,7 +417,12 @@ class AnvilImpulse:
     (`RigidAnvil` with ``mirror=True``, the default) the images and the contact carry the
     reaction inside the internal force: the anvil's force is then the net axial force on the
     body, plus the impulse of the contact's velocity resets (`SolidWorkspace`'s
-    ``constraint_impulse``), so the check tests the time integration of the forces only."""
+    ``constraint_impulse``), so the check tests the time integration of the forces only.
+
+    It reads the body's totals alone (``reads_totals``, through `Simulation.summed`), so that
+    a parallel run calls it after every step without gathering the body."""
+
+    reads_totals = True
 
     def __init__(self, simulation):
         state = simulation.state
@@ -420,17 +435,17 @@ class AnvilImpulse:
 
     def _reset_impulse(self, simulation):
         impulse = getattr(simulation.workspace, "constraint_impulse", None)
-        return float(impulse[1]) if impulse is not None else 0.0
+        return simulation.summed(float(impulse[1])) if impulse is not None else 0.0
 
     def _boundary_force(self, simulation):
         if self.mirrored:
             state = simulation.state
-            return float(np.dot(state.mass, state.acceleration[:, 1]))
+            return simulation.summed(float(np.dot(state.mass, state.acceleration[:, 1])))
         force = simulation.workspace.boundary_force
         if force is None:
             raise RuntimeError("AnvilImpulse needs the acceleration of the first step evaluated: build it after the "
                                "Simulation (whose set-up evaluates it)")
-        return float(force[1])
+        return simulation.summed(float(force[1]))
 
     def __call__(self, simulation):
         dt = simulation.state.last_dt

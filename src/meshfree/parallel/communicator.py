@@ -1,0 +1,170 @@
+"""The processes of one run and what they say to each other: the reductions, gathers and halo
+exchanges of `meshfree.parallel`, over MPI (mpi4py, the optional extra ``meshfree[mpi]``) or
+within one process.
+"""
+
+from __future__ import annotations
+
+import abc
+import os
+
+import numpy as np
+
+__all__ = ["Communicator", "SingleProcess", "MPICommunicator", "world"]
+
+
+class Communicator(abc.ABC):
+    """What the processes of a run exchange. ``rank`` is this process's number, ``size`` the
+    number of processes; every call is collective (each process makes it, in the same order)
+    except `exchange`, which only neighbours share."""
+
+    rank: int = 0
+    size: int = 1
+    #: The processes of this run on this machine (they share its cores).
+    machine_size: int = 1
+
+    @abc.abstractmethod
+    def least(self, value: float) -> float:
+        """The least ``value`` over the processes."""
+
+    @abc.abstractmethod
+    def any(self, flag) -> bool:
+        """Whether ``flag`` is true on any process."""
+
+    @abc.abstractmethod
+    def total(self, value):
+        """The sum over the processes of ``value`` (a number or an array), added in rank order,
+        so that every process has the same sum to the last bit."""
+
+    @abc.abstractmethod
+    def gather_rows(self, rows: np.ndarray) -> np.ndarray:
+        """Every process's ``rows`` (float64, (n_q, k), the same k), stacked in rank order, on
+        every process."""
+
+    @abc.abstractmethod
+    def allgather(self, value) -> list:
+        """Every process's ``value``, in rank order, on every process."""
+
+    @abc.abstractmethod
+    def alltoall(self, values: list) -> list:
+        """``values[q]`` goes to process q; returns what each process sent this one."""
+
+    @abc.abstractmethod
+    def exchange(self, sends: dict, receives: dict) -> None:
+        """Send each array ``sends[q]`` to process q and fill each ``receives[q]`` from it."""
+
+    def abort(self, code: int = 1) -> None:
+        """End every process of the run (one that fails alone would leave the others waiting)."""
+
+
+class SingleProcess(Communicator):
+    """One process holds the whole body: every reduction is the value itself."""
+
+    def least(self, value):
+        return value
+
+    def any(self, flag):
+        return bool(flag)
+
+    def total(self, value):
+        return value
+
+    def gather_rows(self, rows):
+        return rows
+
+    def allgather(self, value):
+        return [value]
+
+    def alltoall(self, values):
+        return list(values)
+
+    def exchange(self, sends, receives):
+        if sends or receives:
+            raise ValueError("one process has no neighbours to exchange with")
+
+
+class MPICommunicator(Communicator):
+    """The processes of an MPI communicator (default ``MPI.COMM_WORLD``), through mpi4py."""
+
+    def __init__(self, comm=None):
+        try:
+            from mpi4py import MPI
+        except ImportError as error:  # pragma: no cover - depends on the install
+            raise ImportError("running over MPI needs mpi4py: pip install 'meshfree[mpi]'") from error
+        self._MPI = MPI
+        self.comm = MPI.COMM_WORLD if comm is None else comm
+        self.rank = self.comm.Get_rank()
+        self.size = self.comm.Get_size()
+        machine = self.comm.Split_type(MPI.COMM_TYPE_SHARED)
+        self.machine_size = machine.Get_size()
+        machine.Free()
+        self._number, self._flag = np.zeros(1), np.zeros(1, dtype=np.int32)
+
+    # The reductions of every step go through buffers (a few microseconds each; the pickled
+    # forms took 20-65 us).
+    def least(self, value):
+        self._number[0] = value
+        self.comm.Allreduce(self._MPI.IN_PLACE, self._number, op=self._MPI.MIN)
+        return float(self._number[0])
+
+    def any(self, flag):
+        self._flag[0] = 1 if flag else 0
+        self.comm.Allreduce(self._MPI.IN_PLACE, self._flag, op=self._MPI.MAX)
+        return bool(self._flag[0])
+
+    def total(self, value):
+        # Gathered and added in rank order (an MPI sum may add in another order on each process).
+        array = np.asarray(value, dtype=np.float64)
+        everyone = np.empty((self.size, array.size))
+        self.comm.Allgather(np.ascontiguousarray(array.reshape(-1)), everyone)
+        result = everyone[0].copy()
+        for rank in range(1, self.size):
+            result += everyone[rank]
+        return float(result[0]) if array.ndim == 0 else result.reshape(array.shape)
+
+    def gather_rows(self, rows):
+        rows = np.ascontiguousarray(rows, dtype=np.float64)
+        counts = np.empty(self.size, dtype=np.int64)
+        self.comm.Allgather(np.array([rows.shape[0]], dtype=np.int64), counts)
+        width = rows.shape[1]
+        out = np.empty((int(counts.sum()), width))
+        sizes = counts * width
+        offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        self.comm.Allgatherv(rows, [out, (sizes, offsets), self._MPI.DOUBLE])
+        return out
+
+    def allgather(self, value):
+        return self.comm.allgather(value)
+
+    def alltoall(self, values):
+        return self.comm.alltoall(values)
+
+    def exchange(self, sends, receives):
+        requests = [self.comm.Irecv(buffer, source=rank, tag=17) for rank, buffer in receives.items()]
+        requests += [self.comm.Isend(buffer, dest=rank, tag=17) for rank, buffer in sends.items()]
+        self._MPI.Request.Waitall(requests)
+
+    def abort(self, code=1):
+        self.comm.Abort(code)
+
+
+#: Variables that MPI launchers set in the processes they start (MPICH's and Intel MPI's
+#: Hydra, Open MPI, PMIx, MVAPICH, Slurm): without any of them the program was not started by
+#: one, and MPI is not loaded (0.1 s).
+LAUNCHER_VARIABLES = ("PMI_SIZE", "PMI_RANK", "OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "MV2_COMM_WORLD_SIZE",
+                      "SLURM_PROCID")
+
+
+def world() -> Communicator:
+    """The processes this program was started on: MPI's world where an MPI launcher started it
+    (``mpiexec -n N``, `LAUNCHER_VARIABLES`), mpi4py is installed and there is more than one
+    process, else `SingleProcess`."""
+    if not any(name in os.environ for name in LAUNCHER_VARIABLES):
+        return SingleProcess()
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        return SingleProcess()
+    if MPI.COMM_WORLD.Get_size() == 1:
+        return SingleProcess()
+    return MPICommunicator(MPI.COMM_WORLD)

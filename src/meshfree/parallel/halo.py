@@ -1,0 +1,168 @@
+"""The particles a process holds: its own, and a halo of its neighbours' two layers deep.
+
+On the variational solid's reference pairs (`meshfree.formulations.reference`), the force on
+a particle is the gather over the particles whose rows hold it, of their weighted stress; that
+stress comes from their kinematics, which sum over their own rows. So a process that holds
+
+- its own particles (layer 0), with their rows and their transposed rows,
+- layer 1, every particle joined to layer 0 by a pair (either way), with its rows,
+- layer 2, every particle joined to layer 1 by a pair, with no rows,
+
+and that has, before each drift, the state of layers 1 and 2 from the processes that own
+them, computes the kinematics, stress and weighted stress of layers 0 and 1 exactly as one
+process holding the whole body would, and so the force on each of its own particles: in the
+same sums, in the same order (rows and transposed rows are copied from the whole body's in
+their order), so bit for bit. Layer 1's material update is made on both processes that hold
+it, with the same data. The local order is layer 0, 1, 2, each by particle index, so that a
+process's own particles are a prefix of its arrays (what its boundaries act on).
+"""
+
+from __future__ import annotations
+
+import time as clock
+
+import numba
+import numpy as np
+import scipy.sparse
+from attrs import field, frozen
+
+__all__ = ["Halo", "pair_graph", "build_halo", "all_halos", "HaloExchange", "LAYERS"]
+
+#: The layers of neighbours a process holds besides its own particles (module docstring).
+LAYERS = 2
+
+
+@frozen(kw_only=True)
+class Halo:
+    """The particles one process holds (module docstring): ``particles`` are their indices in
+    the whole body in local order, the first ``owned_count`` its own and the first
+    ``full_rows`` (its own and layer 1) those with their rows; ``send[q]`` the local indices of
+    its own particles that process q holds in its halo, in q's order, and ``receive[q]`` the
+    local indices of the halo particles that q owns."""
+
+    particles: np.ndarray = field(repr=lambda a: f"array(shape={a.shape})")
+    owned_count: int
+    full_rows: int
+    send: dict = field(repr=lambda d: f"{{{', '.join(f'{q}: {v.size}' for q, v in d.items())}}}")
+    receive: dict = field(repr=lambda d: f"{{{', '.join(f'{q}: {v.size}' for q, v in d.items())}}}")
+
+    @property
+    def halo_count(self) -> int:
+        return int(self.particles.size - self.owned_count)
+
+
+def pair_graph(row_bounds, neighbour) -> scipy.sparse.csr_matrix:
+    """The particles joined by a reference pair, either way: a symmetric (n, n) matrix with a
+    non-zero (i, k) where k is in i's row or i in k's (mirror images count as their source)."""
+    n = row_bounds.shape[0]
+    lengths = (row_bounds[:, -1] - row_bounds[:, 0]).astype(np.int64)
+    rows = np.repeat(np.arange(n), lengths)
+    order = _row_pairs(row_bounds.astype(np.int64), lengths)
+    columns = neighbour[order].astype(np.int64)
+    graph = scipy.sparse.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, columns)), shape=(n, n))
+    return ((graph + graph.T) > 0).astype(np.int8).tocsr()
+
+
+def _row_pairs(bounds, lengths) -> np.ndarray:
+    """The pair indices of every row, row after row (each row's pairs are contiguous)."""
+    starts = np.repeat(bounds[:, 0] - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths)
+    return starts + np.arange(int(lengths.sum()))
+
+
+def _joined(graph, members) -> np.ndarray:
+    return (graph @ members.astype(np.int8)) > 0
+
+
+def _layers(graph, owner, rank):
+    """(particles, owned_count, full_rows, receive) of process ``rank`` (`Halo`)."""
+    owned = owner == rank
+    layers = [owned]
+    held = owned.copy()
+    for _ in range(LAYERS):
+        layer = _joined(graph, held) & ~held
+        layers.append(layer)
+        held |= layer
+    particles = np.concatenate([np.flatnonzero(layer) for layer in layers])
+    owned_count, full_rows = int(layers[0].sum()), int(layers[0].sum() + layers[1].sum())
+    halo_owner = owner[particles[owned_count:]]
+    receive = {int(q): owned_count + np.flatnonzero(halo_owner == q) for q in np.unique(halo_owner)}
+    return particles, owned_count, full_rows, receive
+
+
+def _send_plan(particles, requested):
+    local = np.full(int(particles.max()) + 1 if particles.size else 0, -1, dtype=np.int64)
+    local[particles] = np.arange(particles.size)
+    return {q: local[ids] for q, ids in enumerate(requested) if ids.size}
+
+
+def build_halo(graph, owner, communicator) -> Halo:
+    """This process's particles (module docstring) for the partition ``owner`` (the process of
+    each particle of the whole body), and the plan of its halo exchange, agreed with the others
+    (one `Communicator.alltoall` of the particles each needs from each)."""
+    particles, owned_count, full_rows, receive = _layers(graph, owner, communicator.rank)
+    wanted = [particles[receive[q]] if q in receive else np.empty(0, dtype=np.int64)
+              for q in range(communicator.size)]
+    send = _send_plan(particles, communicator.alltoall(wanted))
+    return Halo(particles=particles, owned_count=owned_count, full_rows=full_rows, send=send, receive=receive)
+
+
+def all_halos(graph, owner, parts: int) -> list[Halo]:
+    """Every process's `Halo` for the partition ``owner`` into ``parts``, made in one process
+    (what `build_halo` makes on each, for a test or a look at a partition)."""
+    layers = [_layers(graph, owner, rank) for rank in range(parts)]
+    halos = []
+    for rank, (particles, owned_count, full_rows, receive) in enumerate(layers):
+        requested = [other[0][other[3][rank]] if rank in other[3] else np.empty(0, dtype=np.int64)
+                     for other in layers]
+        halos.append(Halo(particles=particles, owned_count=owned_count, full_rows=full_rows,
+                          send=_send_plan(particles, requested), receive=receive))
+    return halos
+
+
+class HaloExchange:
+    """The halo exchange of one state (`ParticleState` on one block of storage): every field of
+    the halo particles, from the processes that own them, through buffers made once."""
+
+    def __init__(self, halo: Halo, state):
+        if state.storage is None:
+            raise ValueError("a halo exchange needs a state on one block of storage (ParticleState.allocate)")
+        self.halo, self.storage = halo, state.storage
+        base = state.storage.ctypes.data
+        arrays = list(state.arrays.values())
+        self.starts = np.array([(array.ctypes.data - base) // array.itemsize for array in arrays], dtype=np.int64)
+        self.widths = np.array([array[0].size if array.shape[0] else 0 for array in arrays], dtype=np.int64)
+        width = int(self.widths.sum())
+        #: Wall time [s] spent in this exchange so far.
+        self.seconds = 0.0
+        self.send = {q: np.empty((rows.size, width)) for q, rows in halo.send.items()}
+        self.receive = {q: np.empty((rows.size, width)) for q, rows in halo.receive.items()}
+
+    @property
+    def values_per_step(self) -> int:
+        """The numbers (float64) this process sends in one exchange."""
+        return int(sum(buffer.size for buffer in self.send.values()))
+
+    def __call__(self, communicator) -> None:
+        start = clock.perf_counter()
+        for q, rows in self.halo.send.items():
+            _copy_rows(self.storage, self.starts, self.widths, rows, self.send[q], True)
+        communicator.exchange(self.send, self.receive)
+        for q, rows in self.halo.receive.items():
+            _copy_rows(self.storage, self.starts, self.widths, rows, self.receive[q], False)
+        self.seconds += clock.perf_counter() - start
+
+
+@numba.njit(cache=True)
+def _copy_rows(storage, starts, widths, rows, buffer, pack):
+    """Every field of the particles ``rows`` into the rows of ``buffer`` (``pack``), or back
+    from them: field ``f`` of particle ``i`` is ``storage[starts[f] + i widths[f]:][:widths[f]]``."""
+    for j in range(rows.size):
+        column = 0
+        for f in range(starts.size):
+            base = starts[f] + rows[j] * widths[f]
+            for c in range(widths[f]):
+                if pack:
+                    buffer[j, column] = storage[base + c]
+                else:
+                    storage[base + c] = buffer[j, column]
+                column += 1

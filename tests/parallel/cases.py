@@ -1,0 +1,52 @@
+"""The runs the parallel tests compare, built the same in the test process (one process) and
+in each process of an MPI job (``mpiexec -n N python cases.py CASE OUT.npz``, which runs the
+case over the processes and writes the whole body's fields from process 0)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+SCENES = Path(__file__).resolve().parents[2] / "examples" / "scenes"
+
+#: name -> (end time [s], builder keywords)
+CASES = {
+    # Test 7, 6 radial particles, to 20 us: 560 steps, 4 reference updates, the anvil's
+    # contact, friction and images.
+    "test7": 20e-6,
+    # Test 7 in 3-D (a quarter rod on two planes of symmetry and the anvil), 6 radial, to 10 us.
+    "test7_3d": 10e-6,
+}
+
+
+def build(case: str):
+    if case == "test7":
+        from meshfree.problems import taylor
+
+        return taylor.build(radial_particles=6)
+    from meshfree.problems.taylor.solid import scene_document
+    from meshfree.scenes import build_scene
+
+    document = scene_document(SCENES / "taylor_test7_3d.toml", particles=6, end_time=CASES[case])
+    return build_scene(document, name="taylor_test7_3d.toml").simulation
+
+
+def fields(simulation) -> dict[str, np.ndarray]:
+    """The state's fields and the deformation gradient since the reference."""
+    return {**simulation.state.arrays, "deformation_gradient": simulation.workspace.deformation_gradient}
+
+
+if __name__ == "__main__":
+    from meshfree.parallel import DistributedRun, world
+
+    case, out = sys.argv[1], sys.argv[2]
+    communicator = world()
+    simulation = build(case)
+    run = DistributedRun(simulation, communicator)
+    run.run(CASES[case], progress=False)
+    account = run.energy_account()
+    if communicator.rank == 0:
+        np.savez(out, **fields(simulation), energy_error=account["error"], partitions=run.partitions,
+                 processes=communicator.size)
