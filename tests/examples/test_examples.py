@@ -52,3 +52,18 @@ def test_the_example_material_of_your_own_runs_with_its_energy_accounted():
     # No hardening: the equivalent stress never exceeds the constant yield stress.
     stress = simulation.state.deviatoric_stress
     assert np.sqrt(1.5 * np.einsum("nij,nij->n", stress, stress)).max() <= 1e9 * (1 + 1e-9)
+
+
+def test_the_parallel_example_gives_the_answer_of_simulation_run():
+    """The example's run (here on one process; `mpiexec -n 2` runs it on two, which
+    tests/parallel checks for the scenes) ends where `Simulation.run` of the same scene does."""
+    from meshfree.parallel import SingleProcess
+
+    example = runpy.run_path(str(EXAMPLES / "solid" / "taylor_parallel.py"))
+    simulation, _ = example["main"](particles=5, end_time=4e-6, communicator=SingleProcess())
+    alone = example["build"](particles=5, end_time=4e-6)
+    alone.run(4e-6, progress=False)
+    assert type(simulation.material).__name__ == "PerfectlyPlastic"
+    assert simulation.state.step == alone.state.step > 0
+    for name, values in alone.state.arrays.items():
+        np.testing.assert_array_equal(simulation.state.arrays[name], values, err_msg=name)

@@ -148,11 +148,12 @@ class MPICommunicator(Communicator):
         self.comm.Abort(code)
 
 
-#: Variables that MPI launchers set in the processes they start (MPICH's and Intel MPI's
-#: Hydra, Open MPI, PMIx, MVAPICH, Slurm): without any of them the program was not started by
-#: one, and MPI is not loaded (0.1 s).
-LAUNCHER_VARIABLES = ("PMI_SIZE", "PMI_RANK", "OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "MV2_COMM_WORLD_SIZE",
-                      "SLURM_PROCID")
+#: Variables that MPI launchers set in the processes they start (PMI_* by MPICH's and Intel
+#: MPI's Hydra, OMPI_* by Open MPI, PMIX_RANK by a PMIx launcher such as Slurm's ``srun
+#: --mpi=pmix``, MV2_* by MVAPICH): without any of them the program was not started by one, and
+#: MPI is not loaded (0.1 s). Slurm's own SLURM_PROCID is not one of them: a batch script sets
+#: it too, where no launcher started the program.
+LAUNCHER_VARIABLES = ("PMI_SIZE", "PMI_RANK", "OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "MV2_COMM_WORLD_SIZE")
 
 
 def world() -> Communicator:
