@@ -158,3 +158,19 @@ def test_what_cannot_run_over_processes_is_named():
     assert problems == [f"boundary {len(rod.boundaries)} (Watching) does not declare particle_local (that it acts "
                         f"on each particle by its own fields alone), so it cannot act on a part of the body"]
     assert admission_problems(rod) == []
+
+
+def test_a_particle_joined_to_more_than_127_held_particles_joins_the_halo():
+    """A support grown by a reference update can hold hundreds of particles in 3-D: the count of
+    held neighbours must not wrap (it did in 8 bits: 200 wraps to -56)."""
+    import scipy.sparse
+
+    spokes = 200
+    rows = np.concatenate([np.zeros(spokes, dtype=np.int64), np.arange(1, spokes + 1)])
+    columns = np.concatenate([np.arange(1, spokes + 1), np.zeros(spokes, dtype=np.int64)])
+    graph = scipy.sparse.csr_matrix((np.ones(2 * spokes, dtype=np.int8), (rows, columns)),
+                                    shape=(spokes + 1, spokes + 1))
+    owner = np.ones(spokes + 1, dtype=np.int64)
+    owner[0] = 0  # the hub is process 0's; its 200 spokes are process 1's
+    halo = halo_module._layers(graph, owner, 1)
+    assert 0 in halo[0][halo[1]:halo[2]]  # the hub is in process 1's layer 1

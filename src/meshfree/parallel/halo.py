@@ -70,7 +70,9 @@ def _row_pairs(bounds, lengths) -> np.ndarray:
 
 
 def _joined(graph, members) -> np.ndarray:
-    return (graph @ members.astype(np.int8)) > 0
+    # (int32: an int8 product would wrap past 127 joined members, as a support grown by a
+    # reference update can hold in 3-D)
+    return (graph @ members.astype(np.int32)) > 0
 
 
 def _layers(graph, owner, rank):
