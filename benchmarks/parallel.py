@@ -8,9 +8,11 @@ sees the same machine:
 
 Prints and writes (``--output``, JSON) for each: the wall time of the run, the steps, the
 particle-steps per second, and for the processes the time in the reference updates (made on
-the whole body by every process) and in the halo exchanges, the halo's particles and the
-numbers each process sends per step; then the strong-scaling efficiency T(1 thread) / (R
-T(R processes)), and whether the final fields are bit for bit those of one process.
+the whole body by every process, each building a block of the new pairs), in the halo
+exchanges, in all the communicator's calls (waits included) and in its own steps' work (what
+the partition weighs), the halo's particles and the numbers each process sends per step;
+then the strong-scaling efficiency T(1 thread) / (R T(R processes)), and whether the final
+fields are bit for bit those of one process.
 
     python benchmarks/parallel.py [--scene taylor_test7_3d] [--particles 10] [--ranks 2] [--repeats 2]
 """
@@ -73,6 +75,8 @@ def worker(scene_name: str, particles: int, mode: str, out: str) -> None:
         figures = {"processes": communicator.size, "partitions": run.partitions,
                    "update_seconds": communicator.allgather(run.update_seconds),
                    "exchange_seconds": communicator.allgather(run.exchange_seconds),
+                   "computing_seconds": communicator.allgather(run.computing_seconds),
+                   "communicator_seconds": communicator.allgather(communicator.seconds),
                    "owned": communicator.allgather(run.halo.owned_count),
                    "halo": communicator.allgather(run.halo.halo_count),
                    "values_sent_per_step": communicator.allgather(run.workspace.exchange.values_per_step),

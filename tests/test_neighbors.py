@@ -83,3 +83,27 @@ def test_changed_cloud_composition_forces_a_rebuild():
     assert cache.builds == 1
     cache.neighbors(points, 1.0, key=b"b")
     assert cache.builds == 2
+
+
+@settings(max_examples=40)
+@given(n=st.integers(1, 200), seed=st.integers(0, 2**32 - 1), data=st.data())
+def test_a_range_of_rows_is_the_whole_searchs_rows_in_their_order(n, seed, data):
+    """The search of a range of rows (what each process of a shared reference update makes)
+    gives those rows of the whole cloud's search, in the same order, and no others."""
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0.0, 5.0, (n, 3))
+    radius = rng.uniform(0.5, 2.0, n)
+    first = data.draw(st.integers(0, n))
+    stop = data.draw(st.integers(first, n))
+    whole, part = find_neighbors(points, radius), find_neighbors(points, radius, rows=(first, stop))
+    assert part.particle_count == n
+    for i in range(n):
+        row = part.indices[part.offsets[i]:part.offsets[i + 1]]
+        expected = whole.indices[whole.offsets[i]:whole.offsets[i + 1]] if first <= i < stop else []
+        np.testing.assert_array_equal(row, expected)
+
+
+@pytest.mark.parametrize("rows", [(2, 1), (-1, 3), (0, 11)])
+def test_a_range_of_rows_outside_the_cloud_is_refused(rows):
+    with pytest.raises(ValueError, match=r"rows must be a range .* 0 <= first <= stop <= 10, got"):
+        find_neighbors(np.zeros((10, 2)), 1.0, rows=rows)

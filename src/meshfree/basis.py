@@ -78,6 +78,7 @@ class IllConditionedMomentMatrix(ValueError):
     """
 
     def __init__(self, basis_name, particles, neighbor_counts, conditions, max_condition, points):
+        self.basis_name, self.max_condition = basis_name, max_condition
         self.particles = np.asarray(particles)
         self.neighbor_counts = np.asarray(neighbor_counts)
         self.conditions = np.asarray(conditions)

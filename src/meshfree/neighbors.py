@@ -45,10 +45,14 @@ class NeighborList:
         return np.repeat(np.arange(self.particle_count), self.counts)
 
 
-def find_neighbors(points, radius) -> NeighborList:
+def find_neighbors(points, radius, *, rows: tuple[int, int] | None = None) -> NeighborList:
     """All ``j`` with ``|x_j - x_i| < radius_i``, for points of shape (n, d), d in 1..3.
 
-    ``radius`` is a scalar or one value per particle.
+    ``radius`` is a scalar or one value per particle. ``rows`` ``(first, stop)`` (default
+    every point) are the points whose neighbours are found; the rows of the others are empty.
+    The grid is the whole cloud's either way, so that a row found in a range is the row found
+    in the whole, in the same order (what lets several processes share one search,
+    `meshfree.formulations.reference`).
     """
     points = np.ascontiguousarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] not in (1, 2, 3) or points.shape[0] == 0:
@@ -59,6 +63,9 @@ def find_neighbors(points, radius) -> NeighborList:
         bad = int(np.flatnonzero(~(np.isfinite(radius) & (radius > 0.0)))[0])
         raise ValueError(f"search radius must be positive and finite; particle {bad} has {float(radius[bad])}")
 
+    first, stop = (0, n) if rows is None else (int(rows[0]), int(rows[1]))
+    if not 0 <= first <= stop <= n:
+        raise ValueError(f"rows must be a range (first, stop) with 0 <= first <= stop <= {n}, got {rows!r}")
     lower = points.min(axis=0)
     extent = points.max(axis=0) - lower
     cell_size = float(radius.max())
@@ -67,7 +74,7 @@ def find_neighbors(points, radius) -> NeighborList:
         if np.prod(cells_per_axis.astype(np.float64)) <= _MAX_CELLS_PER_PARTICLE * n + 27:
             break
         cell_size *= 2.0
-    offsets, indices = _cell_list_search(points, radius, lower, cell_size, cells_per_axis)
+    offsets, indices = _cell_list_search(points, radius, lower, cell_size, cells_per_axis, first, stop)
     return NeighborList(offsets=offsets, indices=indices)
 
 
@@ -104,7 +111,7 @@ def _stencil(dim):
 
 
 @numba.njit(cache=True, parallel=True)
-def _cell_list_search(points, radius, lower, cell_size, cells_per_axis):
+def _cell_list_search(points, radius, lower, cell_size, cells_per_axis, first, stop):
     n, dim = points.shape
     cell_count = 1
     for axis in range(dim):
@@ -129,14 +136,14 @@ def _cell_list_search(points, radius, lower, cell_size, cells_per_axis):
     stencil = _stencil(dim)
     counts = np.zeros(n, dtype=np.int64)
     no_output = np.empty(0, dtype=np.int64)
-    for i in numba.prange(n):
+    for i in numba.prange(first, stop):
         counts[i] = _scan(i, points, radius, lower, cell_size, cells_per_axis, cell_start,
                           sorted_particles, stencil, no_output, 0, False)
     offsets = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         offsets[i + 1] = offsets[i] + counts[i]
     indices = np.empty(offsets[n], dtype=np.int64)
-    for i in numba.prange(n):
+    for i in numba.prange(first, stop):
         _scan(i, points, radius, lower, cell_size, cells_per_axis, cell_start,
               sorted_particles, stencil, indices, offsets[i], True)
     return offsets, indices

@@ -136,7 +136,7 @@ def _images(position, volume, smoothing_length, planes, reach, attached):
 
 
 def reference_pairs(position, volume, smoothing_length, geometry, basis, planes, *, attached=None,
-                    detach=False, largest_stiffness=np.inf, body=None) -> dict:
+                    detach=False, largest_stiffness=np.inf, body=None, communicator=None) -> dict:
     """The pair structure of a reference configuration (positions, ring volumes ``V = m /
     rho`` and smoothing lengths) with its mirror ``planes``: the basis gradients ``G_ik`` on
     the cloud with its images, the normalised hourglass weights with their reference moments,
@@ -155,12 +155,21 @@ def reference_pairs(position, volume, smoothing_length, geometry, basis, planes,
     again without it, until every attached particle has a basis; without ``detach`` the error
     is raised. A particle whose operator is stiffer than ``largest_stiffness`` (the largest
     ``h operator_stiffness`` allowed) is detached likewise: its basis exists, but its weights
-    are so large that the forces it passes on are not those of the stress around it."""
+    are so large that the forces it passes on are not those of the stress around it.
+
+    ``communicator`` (default None: this process alone), the processes that build the
+    structure together, each holding the whole cloud (`meshfree.parallel.communicator`, or
+    any object with ``rank``, ``size``, ``allgather`` and ``gather_columns``): each searches,
+    builds the basis and orders the rows of one block of particles (`row_block`), and the
+    blocks are joined on every process (`_joined_rows`). A row depends on its own neighbours alone and the search's
+    grid is the whole cloud's, so the structure is the one a single process builds, bit for
+    bit; a support that cannot carry the basis is detached on every process alike."""
     attached = np.ones(position.shape[0], dtype=np.bool_) if attached is None else np.array(attached, dtype=np.bool_)
     passes = 0
     while True:
         try:
-            pairs = _reference_pairs(position, volume, smoothing_length, geometry, basis, planes, attached, body)
+            pairs = _reference_pairs(position, volume, smoothing_length, geometry, basis, planes, attached, body,
+                                     communicator)
         except IllConditionedMomentMatrix as error:
             if not detach:
                 raise
@@ -177,7 +186,22 @@ def reference_pairs(position, volume, smoothing_length, geometry, basis, planes,
         attached &= ~stiff
 
 
-def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes, attached, body=None) -> dict:
+def row_blocks(count: int, size: int) -> list[tuple[int, int]]:
+    """(first, stop) of each of ``size`` processes' blocks of rows: ``count`` particles split
+    into blocks of nearly equal size, in rank order."""
+    return [(rank * count // size, (rank + 1) * count // size) for rank in range(size)]
+
+
+def row_block(count: int, communicator=None) -> tuple[int, int]:
+    """(first, stop): the particles whose rows this process builds (`row_blocks`; all of them
+    alone)."""
+    if communicator is None or communicator.size == 1:
+        return 0, count
+    return row_blocks(count, communicator.size)[communicator.rank]
+
+
+def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes, attached, body=None,
+                     communicator=None) -> dict:
     n, dim = position.shape
     spacing = geometry.particle_spacing(position, volume)
     weights = spacing**dim
@@ -198,14 +222,26 @@ def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes
                     allowed[:, p] &= covered
     allowed[~attached, :] = False
     keep = np.concatenate([attached, np.ones(source.size, dtype=np.bool_)])
-    found = find_neighbors(points, basis.kernel.support * cloud_h)
+    # The images have no rows (``support_only``): the search is for the particles alone, and
+    # for this process's block of them.
+    first, stop = row_block(n, communicator)
+    shared = communicator is not None and communicator.size > 1
+    found = find_neighbors(points, basis.kernel.support * cloud_h, rows=(first, stop))
     image_part = np.concatenate([np.zeros(n, dtype=np.int64), part])
     full_source = np.concatenate([np.arange(n, dtype=np.int64), source])
     point_body = np.zeros(points.shape[0]) if body is None else np.asarray(body, dtype=np.float64)[full_source]
     offsets, indices = _filtered_rows(found.offsets, found.indices, n, image_part, allowed, keep, point_body)
     neighbors = NeighborList(offsets=offsets, indices=indices)
-    operators = basis.operators(points, cloud_weights, cloud_h, derivatives=("gradient",), neighbors=neighbors,
-                                support_only=source.size, targets=np.flatnonzero(attached))
+    failed = None
+    try:
+        operators = basis.operators(points, cloud_weights, cloud_h, derivatives=("gradient",), neighbors=neighbors,
+                                    support_only=source.size, targets=first + np.flatnonzero(attached[first:stop]))
+    except IllConditionedMomentMatrix as error:
+        if not shared:
+            raise
+        failed = error
+    if shared:
+        _raise_any_failure(failed, communicator, points)
     pairs = int(offsets[n])
     pair_weights = np.empty((2 * dim + 1, pairs))
     neighbour = np.empty(pairs, dtype=np.uint32)
@@ -217,6 +253,10 @@ def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes
         np.ascontiguousarray(operators.weights[:, :pairs]), np.ascontiguousarray(operators.pair_w[:pairs]),
         HOURGLASS_REGULARISATION, pair_weights, neighbour, row_bounds, reference_moment, reference_sum,
     )
+    if shared:
+        row_bounds, neighbour, pair_weights = _joined_rows(
+            communicator, (first, stop), row_bounds, neighbour, pair_weights, reference_moment, reference_sum)
+        pairs = neighbour.size
     transpose_bounds = np.empty((n, parts + 1), dtype=np.uint64)
     transpose_owner = np.empty(pairs, dtype=np.uint32)
     transpose_weights = np.empty((dim + 1, pairs))
@@ -229,6 +269,37 @@ def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes
         hourglass_reference_moment=reference_moment, hourglass_reference_sum=reference_sum,
         transpose_bounds=transpose_bounds, transpose_owner=transpose_owner, transpose_weights=transpose_weights,
     )
+
+
+def _raise_any_failure(failed, communicator, points) -> None:
+    """Raise, on every process, the supports that cannot carry the basis in any process's
+    block (one `IllConditionedMomentMatrix` naming them all, as one process would)."""
+    found = communicator.allgather(None if failed is None else
+                                   (failed.basis_name, failed.max_condition, failed.particles,
+                                    failed.neighbor_counts, failed.conditions))
+    found = [item for item in found if item is not None]
+    if found:
+        raise IllConditionedMomentMatrix(found[0][0], np.concatenate([item[2] for item in found]),
+                                         np.concatenate([item[3] for item in found]),
+                                         np.concatenate([item[4] for item in found]), found[0][1], points)
+
+
+def _joined_rows(communicator, block, row_bounds, neighbour, pair_weights, reference_moment, reference_sum):
+    """(row_bounds, neighbour, pair_weights) of the whole cloud from every process's block of
+    rows (`row_block`, in rank order: the particles' order), the blocks' reference moments
+    written into ``reference_moment`` and ``reference_sum``. A block's pairs start at 0 (the
+    rows before it are empty): each block's bounds are shifted by the pairs of those before."""
+    first, stop = block
+    n, dim = reference_sum.shape
+    whole_bounds = np.ascontiguousarray(communicator.gather_columns(row_bounds[first:stop].T).T)
+    shift = 0
+    for start, end in row_blocks(n, communicator.size):
+        whole_bounds[start:end] += np.uint64(shift)
+        shift = int(whole_bounds[end - 1, -1]) if end > start else shift  # (a block's last bound: its pairs)
+    reference_moment[...] = communicator.gather_columns(
+        reference_moment[first:stop].reshape(-1, dim * dim).T).T.reshape(n, dim, dim)
+    reference_sum[...] = communicator.gather_columns(reference_sum[first:stop].T).T
+    return whole_bounds, communicator.gather_columns(neighbour), communicator.gather_columns(pair_weights)
 
 
 @numba.njit(cache=True)

@@ -332,6 +332,10 @@ class SolidWorkspace(Workspace):
     #: The body index of each particle (`meshfree.bodies`), or None for one body: the pairs
     #: join particles of one body only.
     body: np.ndarray | None = None
+    #: The processes that build the reference's pairs together at an update, each holding
+    #: the whole body (`reference_pairs`'s ``communicator``; set by `meshfree.parallel` for
+    #: its updates), or None: this process alone.
+    update_communicator: object = None
 
     @classmethod
     def build(cls, formulation, state, geometry, basis, material, boundaries):
@@ -606,7 +610,8 @@ class SolidWorkspace(Workspace):
         planes = _mirror_planes(self.boundaries, state, self.geometry, self.on_axis)
         pairs = reference_pairs(self.reference_position, self.reference_volume, self.reference_smoothing_length,
                                 self.geometry, self.basis, planes, attached=self.attached, detach=True,
-                                largest_stiffness=DETACHING_STIFFNESS * self.stiffness_scale, body=self.body)
+                                largest_stiffness=DETACHING_STIFFNESS * self.stiffness_scale, body=self.body,
+                                communicator=self.update_communicator)
         for name, value in pairs.items():
             setattr(self, name, value)
         with np.errstate(divide="ignore"):

@@ -6,7 +6,9 @@ within one process.
 from __future__ import annotations
 
 import abc
+import functools
 import os
+import time
 
 import numpy as np
 
@@ -22,6 +24,10 @@ class Communicator(abc.ABC):
     size: int = 1
     #: The processes of this run on this machine (they share its cores).
     machine_size: int = 1
+    #: Wall time [s] spent in this communicator's calls so far: sending, receiving, and
+    #: waiting for the other processes to arrive (what a process's own work is measured
+    #: without, `meshfree.parallel.run.DistributedRun.computing_seconds`).
+    seconds: float = 0.0
 
     @abc.abstractmethod
     def least(self, value: float) -> float:
@@ -40,6 +46,11 @@ class Communicator(abc.ABC):
     def gather_rows(self, rows: np.ndarray) -> np.ndarray:
         """Every process's ``rows`` (float64, (n_q, k), the same k), stacked in rank order, on
         every process."""
+
+    @abc.abstractmethod
+    def gather_columns(self, columns: np.ndarray) -> np.ndarray:
+        """Every process's ``columns`` (an array (..., n_q) of the same dtype and leading shape
+        on each), joined along the last axis in rank order, on every process."""
 
     @abc.abstractmethod
     def allgather(self, value) -> list:
@@ -72,6 +83,9 @@ class SingleProcess(Communicator):
     def gather_rows(self, rows):
         return rows
 
+    def gather_columns(self, columns):
+        return columns
+
     def allgather(self, value):
         return [value]
 
@@ -81,6 +95,20 @@ class SingleProcess(Communicator):
     def exchange(self, sends, receives):
         if sends or receives:
             raise ValueError("one process has no neighbours to exchange with")
+
+
+def _timed(method):
+    """``method`` with its wall time added to the communicator's ``seconds``."""
+
+    @functools.wraps(method)
+    def timed(self, *arguments):
+        began = time.perf_counter()
+        try:
+            return method(self, *arguments)
+        finally:
+            self.seconds += time.perf_counter() - began
+
+    return timed
 
 
 class MPICommunicator(Communicator):
@@ -102,16 +130,19 @@ class MPICommunicator(Communicator):
 
     # The reductions of every step go through buffers (a few microseconds each; the pickled
     # forms took 20-65 us).
+    @_timed
     def least(self, value):
         self._number[0] = value
         self.comm.Allreduce(self._MPI.IN_PLACE, self._number, op=self._MPI.MIN)
         return float(self._number[0])
 
+    @_timed
     def any(self, flag):
         self._flag[0] = 1 if flag else 0
         self.comm.Allreduce(self._MPI.IN_PLACE, self._flag, op=self._MPI.MAX)
         return bool(self._flag[0])
 
+    @_timed
     def total(self, value):
         # Gathered and added in rank order (an MPI sum may add in another order on each process).
         array = np.asarray(value, dtype=np.float64)
@@ -122,6 +153,7 @@ class MPICommunicator(Communicator):
             result += everyone[rank]
         return float(result[0]) if array.ndim == 0 else result.reshape(array.shape)
 
+    @_timed
     def gather_rows(self, rows):
         rows = np.ascontiguousarray(rows, dtype=np.float64)
         counts = np.empty(self.size, dtype=np.int64)
@@ -133,12 +165,30 @@ class MPICommunicator(Communicator):
         self.comm.Allgatherv(rows, [out, (sizes, offsets), self._MPI.DOUBLE])
         return out
 
+    @_timed
+    def gather_columns(self, columns):
+        # One gather per leading index into its row of the result: no packing, in the
+        # arrays' own dtype (a reference's pairs, 41 MB at 6 643 particles in 3-D, took
+        # 0.1 s packed into float64 rows and 0.01-0.02 s so).
+        columns = np.ascontiguousarray(columns)
+        counts = np.empty(self.size, dtype=np.int64)
+        self.comm.Allgather(np.array([columns.shape[-1]], dtype=np.int64), counts)
+        offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        out = np.empty((*columns.shape[:-1], int(counts.sum())), dtype=columns.dtype)
+        flat_in, flat_out = columns.reshape(-1, columns.shape[-1]), out.reshape(-1, out.shape[-1])
+        for row in range(flat_in.shape[0]):
+            self.comm.Allgatherv(flat_in[row], [flat_out[row], (counts, offsets)])
+        return out
+
+    @_timed
     def allgather(self, value):
         return self.comm.allgather(value)
 
+    @_timed
     def alltoall(self, values):
         return self.comm.alltoall(values)
 
+    @_timed
     def exchange(self, sends, receives):
         requests = [self.comm.Irecv(buffer, source=rank, tag=17) for rank, buffer in receives.items()]
         requests += [self.comm.Isend(buffer, dest=rank, tag=17) for rank, buffer in sends.items()]

@@ -1,24 +1,26 @@
 """The partition of a particle cloud among processes: recursive coordinate bisection.
 
-The cloud is cut across its longest extent into two sets whose particle counts are in the
-ratio of the processes each is to hold, and each set is cut again the same way until there is
-one set per process (Berger & Bokhari 1987, IEEE Trans. Comput. C-36:570). The sets are compact
-boxes, so that the particles a process must borrow from its neighbours (its halo,
-`meshfree.parallel.halo`) lie on the faces of its box only. The cut is made on the reference
-positions of the variational solid, whose pairs stay fixed until the next reference update.
+The cloud is cut across its longest extent into two sets whose particle counts (or weights:
+the work of each particle, `work_weights`) are in the ratio of the processes each is to hold,
+and each set is cut again the same way until there is one set per process (Berger & Bokhari
+1987, IEEE Trans. Comput. C-36:570). The sets are compact boxes, so that the particles a
+process must borrow from its neighbours (its halo, `meshfree.parallel.halo`) lie on the faces
+of its box only. The cut is made on the reference positions of the variational solid, whose
+pairs stay fixed until the next reference update.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["recursive_bisection"]
+__all__ = ["recursive_bisection", "work_weights"]
 
 
-def recursive_bisection(points, parts: int) -> np.ndarray:
+def recursive_bisection(points, parts: int, weights=None) -> np.ndarray:
     """The part (0 .. ``parts`` - 1) of each of the ``points`` (n, d): ``parts`` compact sets of
-    particle counts that differ by at most one for each cut made (module docstring).
-    Deterministic: equal coordinates are split by particle index."""
+    particle counts that differ by at most one for each cut made (module docstring), or with
+    ``weights`` (one number >= 0 per point, not all 0) of weights that differ by at most the
+    largest weight for each cut. Deterministic: equal coordinates are split by particle index."""
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[0] == 0:
         raise ValueError(f"points must have shape (n, d) with n >= 1, got {points.shape}")
@@ -28,12 +30,30 @@ def recursive_bisection(points, parts: int) -> np.ndarray:
     if not (isinstance(parts, (int, np.integer)) and 1 <= parts <= points.shape[0]):
         raise ValueError(f"parts must be an integer from 1 to the number of points ({points.shape[0]}), "
                          f"got {parts!r}")
+    if weights is not None:
+        weights = np.asarray(weights, dtype=np.float64)
+        valid = np.isfinite(weights) & (weights >= 0.0)
+        if weights.shape != (points.shape[0],) or not valid.all() or not weights.sum() > 0.0:
+            raise ValueError(f"weights must be {points.shape[0]} finite numbers >= 0 (one per point), not all 0; "
+                             f"got an array of shape {weights.shape}"
+                             + ("" if weights.shape != (points.shape[0],) else
+                                f" with {float(weights[~valid][0])}" if not valid.all() else " of zeros"))
     owner = np.empty(points.shape[0], dtype=np.int64)
-    _bisect(points, np.arange(points.shape[0]), 0, int(parts), owner)
+    _bisect(points, weights, np.arange(points.shape[0]), 0, int(parts), owner)
     return owner
 
 
-def _bisect(points, members, first, parts, owner) -> None:
+def work_weights(row_bounds, transpose_bounds) -> np.ndarray:
+    """The weight of each particle for a partition: its pairs, those of its row and of its
+    transposed row (`meshfree.formulations.reference`), which the kinematics and the force
+    gather of every step walk. A Taylor rod's face, whose supports the updates have grown,
+    weighs more and is cut into a smaller part. A particle's own work (its material update)
+    and the boundaries' are left out; docs/parallel.md measures the balance this gives."""
+    return ((row_bounds[:, -1] - row_bounds[:, 0]) + (transpose_bounds[:, -1] - transpose_bounds[:, 0])).astype(
+        np.float64)
+
+
+def _bisect(points, weights, members, first, parts, owner) -> None:
     if parts == 1:
         owner[members] = first
         return
@@ -42,6 +62,13 @@ def _bisect(points, members, first, parts, owner) -> None:
     axis = int(np.argmax(own.max(axis=0) - own.min(axis=0)))
     # Sorted by the coordinate along the cut, then by index (lexsort: last key first).
     order = members[np.lexsort((members, own[:, axis]))]
-    split = int(round(members.size * lower / parts))
-    _bisect(points, np.sort(order[:split]), first, lower, owner)
-    _bisect(points, np.sort(order[split:]), first + lower, parts - lower, owner)
+    if weights is None:
+        split = int(round(members.size * lower / parts))
+    else:
+        # The first point past which the lower side holds its share of the weight, keeping at
+        # least one point per process on either side.
+        below = np.cumsum(weights[order])
+        split = int(np.searchsorted(below, below[-1] * lower / parts)) + 1
+        split = min(max(split, lower), members.size - (parts - lower))
+    _bisect(points, weights, np.sort(order[:split]), first, lower, owner)
+    _bisect(points, weights, np.sort(order[split:]), first + lower, parts - lower, owner)

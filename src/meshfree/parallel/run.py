@@ -6,15 +6,18 @@ reference updates, at the steps an observer reads it, at checkpoints and at the 
 two updates each process steps its own part (`meshfree.parallel.partition`: a recursive
 coordinate bisection of the reference positions) with a halo of its neighbours' particles
 two layers deep (`meshfree.parallel.halo`), exchanged after every kick. At an update the
-parts are gathered into the whole body, every process makes the update on it (the same sums
-in the same order as one process would), and the body is cut again. The step's sums are
-those of one process, in the same order: a run on any number of processes gives one
-process's answers bit for bit (the energy account's sums over the particles alone are added
-in another order, to round-off).
+parts are gathered into the whole body, every process makes the update on it, each building
+the rows of one block of particles of the new pairs, which are then joined on every process
+(`meshfree.formulations.reference.reference_pairs`'s ``communicator``), and the body is cut
+again, each particle weighed by its pairs in the new reference (its work a step,
+`meshfree.parallel.partition.work_weights`). The step's sums are those of one process, in
+the same order: a run on any number of processes gives one process's answers bit for bit
+(the energy account's sums over the particles alone are added in another order, to
+round-off).
 
-What this leaves for later, measured in docs/parallel.md: the whole body's state and its
-reference update are held and made on every process, so memory and update time do not fall
-with the number of processes.
+What this leaves for later, measured in docs/parallel.md: the whole body's state is held on
+every process, and the rest of its update (the transposed pairs, the force on the new basis,
+the cut) is made on every process, so memory does not fall with the number of processes.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from ..simulation import (ConfigurationError, SimulationUnstable, _copy_checking
                           _progress_bar, first_checkpoint, following_checkpoint)
 from .communicator import Communicator, world
 from .halo import HaloExchange, build_halo, pair_graph
-from .partition import recursive_bisection
+from .partition import recursive_bisection, work_weights
 from .solid import PARTICLE_FIELDS, local_state, local_workspace
 
 __all__ = ["DistributedRun", "admission_problems"]
@@ -87,13 +90,20 @@ class DistributedRun:
         #: The gathers of the whole body made (updates, observers, checkpoints, the end) and
         #: their wall time [s].
         self.gathers, self.gather_seconds = 0, 0.0
+        #: Wall time [s] of this process's steps without its time in the communicator: its own
+        #: work, which the parts' weights balance (`_cut`).
+        self.computing_seconds = 0.0
         self._cut()
 
     # ------------------------------------------------------------------ parts
     def _cut(self) -> None:
-        """The parts of the whole body as it is now (at time 0, or just after an update)."""
+        """The parts of the whole body as it is now (at time 0, or just after an update), each
+        particle weighed by its pairs (`work_weights`), so that the parts' steps take as long:
+        the work of a step changes where the pairs change, at the updates, where the body is
+        cut again."""
         whole, communicator = self.simulation.workspace, self.communicator
-        owner = recursive_bisection(whole.reference_position, communicator.size)
+        owner = recursive_bisection(whole.reference_position, communicator.size,
+                                    work_weights(whole.row_bounds, whole.transpose_bounds))
         self.halo = build_halo(pair_graph(whole.row_bounds, whole.neighbour), owner, communicator)
         self.state = local_state(self.simulation.state, self.halo)
         first = communicator.rank == 0  # the accounts so far are the whole's: one process carries them
@@ -158,7 +168,15 @@ class DistributedRun:
         start = clock.perf_counter()
         exchanged = self.workspace.exchange.seconds
         self.gather()
-        self.simulation.workspace.update_reference(self.simulation.state)
+        whole = self.simulation.workspace
+        # Every process makes the whole body's update, each building one block of the new
+        # pairs' rows (`meshfree.formulations.reference.reference_pairs`); outside it the
+        # whole simulation is one process's again.
+        whole.update_communicator = self.communicator
+        try:
+            whole.update_reference(self.simulation.state)
+        finally:
+            whole.update_communicator = None
         self._cut()
         self.workspace.exchange.seconds = exchanged
         self.update_seconds += clock.perf_counter() - start
@@ -258,6 +276,7 @@ class DistributedRun:
             while self.state.time < end_time * (1.0 - 1e-12) and (max_steps is None or taken < max_steps):
                 state, part = self.state, self.workspace
                 count = self.halo.owned_count
+                began, waited = clock.perf_counter(), communicator.seconds
                 view, _ = part.boundary_view(state)
                 stable_dt = communicator.least(simulation.time_step(view, part.divergence[:count],
                                                                     part.stable_length[:count]))
@@ -280,6 +299,7 @@ class DistributedRun:
                     except NonFiniteField as error:
                         problem = (int(self.halo.particles[error.particle]), "a field entering a derivative",
                                    str(error))
+                self.computing_seconds += clock.perf_counter() - began - (communicator.seconds - waited)
                 failed = communicator.any(problem is not None)
                 if not failed and energy_check and state.step % simulation.energy_check_every == 0:
                     problem = self._energy_gain()
