@@ -169,7 +169,7 @@ class MPICommunicator(Communicator):
     def gather_columns(self, columns):
         # One gather per leading index into its row of the result: no packing, in the
         # arrays' own dtype (a reference's pairs, 41 MB at 6 643 particles in 3-D, took
-        # 0.1 s packed into float64 rows and 0.01-0.02 s so).
+        # 0.1 s an update packed into float64 rows and 0.04 s so, waits included).
         columns = np.ascontiguousarray(columns)
         counts = np.empty(self.size, dtype=np.int64)
         self.comm.Allgather(np.array([columns.shape[-1]], dtype=np.int64), counts)
