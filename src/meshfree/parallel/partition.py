@@ -31,16 +31,23 @@ def recursive_bisection(points, parts: int, weights=None) -> np.ndarray:
         raise ValueError(f"parts must be an integer from 1 to the number of points ({points.shape[0]}), "
                          f"got {parts!r}")
     if weights is not None:
-        weights = np.asarray(weights, dtype=np.float64)
-        valid = np.isfinite(weights) & (weights >= 0.0)
-        if weights.shape != (points.shape[0],) or not valid.all() or not weights.sum() > 0.0:
-            raise ValueError(f"weights must be {points.shape[0]} finite numbers >= 0 (one per point), not all 0; "
-                             f"got an array of shape {weights.shape}"
-                             + ("" if weights.shape != (points.shape[0],) else
-                                f" with {float(weights[~valid][0])}" if not valid.all() else " of zeros"))
+        weights = _checked_weights(weights, points.shape[0])
     owner = np.empty(points.shape[0], dtype=np.int64)
     _bisect(points, weights, np.arange(points.shape[0]), 0, int(parts), owner)
     return owner
+
+
+def _checked_weights(weights, count) -> np.ndarray:
+    weights = np.asarray(weights, dtype=np.float64)
+    expected = f"weights must be {count} finite numbers >= 0 (one per point), not all 0; got an array of shape"
+    if weights.shape != (count,):
+        raise ValueError(f"{expected} {weights.shape}")
+    valid = np.isfinite(weights) & (weights >= 0.0)
+    if not valid.all():
+        raise ValueError(f"{expected} {weights.shape} with {float(weights[~valid][0])}")
+    if not weights.sum() > 0.0:
+        raise ValueError(f"{expected} {weights.shape} of zeros")
+    return weights
 
 
 def work_weights(row_bounds, transpose_bounds) -> np.ndarray:
