@@ -2,29 +2,28 @@
 a git revision, alternated in one process:
 
 - test 7 as the preset builds it (axisymmetric, 3 820 particles);
-- a 2-D planar block of test 7's steel at 181 m/s on a mirrored anvil (7 449 particles), run
-  also by the template `meshfree.formulations._solid_loops` specialised for D = 2 in place of
-  the hand-unrolled 2-D loops (what 1-D and 3-D scenes run, for the comparison);
+- a 2-D planar block of test 7's steel at 181 m/s on a mirrored anvil (7 449 particles);
 - a 3-D block of the same (24 400 particles).
 
 Each scene is first run ``--warm`` steps into its impact. Then the two pair loops, the
 kinematics (F, Fdot, L, the hourglass sums) and the force (weighted stress and the gather
 over the transposed pairs), are called ``--calls`` times on that fixed state (every array is
 put back after), and whole steps are run in windows of ``--steps``; the versions are
-alternated ``--repeats`` times. Prints ms per call and per step, and the ratios now / then
-and 2-D template / hand-unrolled, one per alternation: their spread is the machine's noise
-(a ratio of two identical codes spreads as widely).
+alternated ``--repeats`` times. Prints ms per call and per step, and the ratios now / then,
+one per alternation: their spread is the machine's noise (a ratio of two identical codes
+spreads as widely).
 
 ``--against REV`` loads that revision's `meshfree/formulations/variational.py` and template
 beside today's and builds each scene's workspace with its class; the rest of the package is
 today's. That works for revisions whose workspace takes the arguments today's does
 (fe6c0a4 and later).
 
-    python benchmarks/solid_loops.py [--against fe6c0a4] [--repeats 5] [--calls 100] [--steps 100]
+    python benchmarks/solid_loops.py [--against a8829c0] [--repeats 5] [--calls 100] [--steps 100]
 
 The versions' answers differ by round-off at first, if at all. A pair of particles that sits
 on the edge of the kernel's support at a reference update is kept by one and dropped by the
-other, so later they can differ by more; the script prints how far apart they end.
+other, so later they can differ by more; the script prints how far apart they end (0 m: the
+same answers to the bit).
 """
 
 from __future__ import annotations
@@ -43,7 +42,6 @@ import numpy as np
 import meshfree as mf
 from meshfree import specialise
 from meshfree.formulations import VariationalSolid
-from meshfree.formulations.variational import planar_loops
 from meshfree.problems import taylor
 from meshfree.setups import box_lattice
 
@@ -135,7 +133,7 @@ def _time_loops(simulation, calls: int) -> tuple[float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--against", metavar="REV", default="fe6c0a4", help="the revision to compare with")
+    parser.add_argument("--against", metavar="REV", default="a8829c0", help="the revision to compare with")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--calls", type=int, default=100)
     parser.add_argument("--steps", type=int, default=100)
@@ -149,11 +147,6 @@ def main() -> None:
         previous = _previous_solid(arguments.against, Path(directory))
         for scene, build in SCENES.items():
             versions = {"now": build(), f"at {arguments.against}": _run_by(previous, build())}
-            if scene == "2-D planar block":
-                template = build()
-                template.workspace.loops = planar_loops(2)
-                template.workspace.prepare(template.state)
-                versions["2-D template"] = template
             for simulation in versions.values():
                 simulation.run(1.0, max_steps=arguments.warm, progress=False)
             times = {name: {"kinematics": [], "force": [], "step": []} for name in versions}
@@ -170,12 +163,8 @@ def main() -> None:
             for name, parts in times.items():
                 print(f"  {name}: " + "; ".join(f"{part} {show(values)} ms" for part, values in parts.items()))
             for name in list(versions)[1:]:
-                # Today's hand-unrolled loops are the denominator of the 2-D template's ratio;
-                # a previous revision is the denominator of today's.
-                top, bottom = (name, "now") if name == "2-D template" else ("now", name)
-                label = "2-D template / hand-unrolled" if name == "2-D template" else f"now / {name}"
-                print(f"  {label}: " + "; ".join(
-                    f"{part} {show(a / b for a, b in zip(times[top][part], times[bottom][part]))}"
+                print(f"  now / {name}: " + "; ".join(
+                    f"{part} {show(a / b for a, b in zip(times['now'][part], times[name][part]))}"
                     for part in times[name]))
                 other = versions[name]
                 print(f"    it ends {np.abs(other.state.position - now.state.position).max():.3g} m from now's, "

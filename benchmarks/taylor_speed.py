@@ -16,16 +16,26 @@ import argparse
 import time
 from collections import defaultdict
 
-#: The compiled loops of a step: (module, function or Class.method, the part of the step it does).
+
+def _solid_loops():
+    """The variational solid's loops as test 7 runs them: the template specialised for
+    axisymmetric geometry (`meshfree.formulations.variational.solid_loops`)."""
+    from meshfree.formulations.variational import solid_loops
+
+    return solid_loops(2, axisymmetric=True)
+
+
+#: The compiled loops of a step: (module, or a function that returns the module, function or
+#: Class.method, the part of the step it does).
 LOOPS = (
-    ("meshfree.formulations.variational", "_kinematics", "kinematics: Fdot, F, L, rho, h, div U, hourglass sums"),
-    ("meshfree.formulations.variational", "_gather_forces", "force gather over the transposed pairs"),
+    (_solid_loops, "kinematics", "kinematics: Fdot, F, L, rho, h, div U, hourglass sums"),
+    (_solid_loops, "gather_forces", "force gather over the transposed pairs"),
     # The material's loop is specialised per combination of components (meshfree.specialise),
     # so the method that calls it is timed.
     ("meshfree.materials", "J2Plasticity.update_strength",
      "material: EOS, trial stress, flow stress, return, plastic work"),
     ("meshfree.simulation", "_copy_checking_finite", "health check while copying the state to the spare buffer"),
-    ("meshfree.formulations.variational", "_weighted_stress", "weighted Piola stress per particle"),
+    (_solid_loops, "weighted_stress", "weighted Piola stress per particle"),
     ("meshfree.formulations.variational", "_dissipation", "bulk and hourglass viscosity and their heat"),
     ("meshfree.integrators", "_add_scaled", "kick and drift"),
     ("meshfree.materials", "_add_scaled", "heat into temperature"),
@@ -54,11 +64,12 @@ def _timed_loops(totals):
         setattr(owner, attribute, timed(getattr(owner, attribute), part))
 
 
-def owner_of(module_name: str, name: str):
-    """(the module or class that holds ``name``, its last part)."""
+def owner_of(module, name: str):
+    """(the module or class that holds ``name``, its last part); ``module`` is a module's name
+    or a function that returns the module."""
     import importlib
 
-    owner = importlib.import_module(module_name)
+    owner = module() if callable(module) else importlib.import_module(module)
     *path, attribute = name.split(".")
     for part in path:
         owner = getattr(owner, part)

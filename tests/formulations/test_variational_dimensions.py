@@ -1,8 +1,8 @@
 """The variational solid in 1, 2 and 3 planar dimensions (the loops of
 `meshfree.formulations._solid_loops`): its force is the transpose of its stress power and
-conserves momentum in every dimension, its loops agree with the hand-unrolled 2-D ones, its
-principal stretches are F's singular values, and a quarter of a body with two planes of
-symmetry moves as the whole body does."""
+conserves momentum in every dimension, its principal stretches are F's singular values, and
+a quarter of a body with two planes of symmetry moves as the whole body does. (The
+axisymmetric loops are tested in `test_variational.py`.)"""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 import meshfree as mf
 from meshfree.dissipation import HourglassViscosity
 from meshfree.formulations import VariationalSolid
-from meshfree.formulations.variational import planar_loops
+from meshfree.formulations.variational import solid_loops
 from meshfree.setups import box_lattice
 
 SPACING = 0.5e-3
@@ -60,17 +60,14 @@ def _acceleration(simulation):
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 10_000), dim=st.sampled_from([1, 2, 3]), basis=st.sampled_from(["msph", "cspm"]),
-       generic=st.booleans())
-def test_the_force_is_the_transpose_of_the_stress_power_in_every_dimension(seed, dim, basis, generic):
+@given(seed=st.integers(0, 10_000), dim=st.sampled_from([1, 2, 3]), basis=st.sampled_from(["msph", "cspm"]))
+def test_the_force_is_the_transpose_of_the_stress_power_in_every_dimension(seed, dim, basis):
     """For a deformed state, random velocities and random stresses, sum_k m_k a_k . v_k equals
     minus the stress power sum_i V0_i J_i sigma_i : L_i (to round-off), in 1, 2 and 3
-    dimensions, with the generic loops or (2-D) the hand-unrolled ones. A sign or index error
-    in one term of the gather gives a relative mismatch of order 1."""
+    dimensions. A sign or index error in one term of the gather gives a relative mismatch of
+    order 1."""
     simulation = _box(dim, seed, basis=basis)
     work, state = simulation.workspace, simulation.state
-    if generic:
-        work.loops = planar_loops(dim)
     rng = np.random.default_rng(seed + 1)
     state.position[...] += 0.05 * SPACING * rng.standard_normal(state.position.shape)
     state.velocity[...] = rng.standard_normal(state.velocity.shape)
@@ -90,7 +87,6 @@ def test_internal_and_hourglass_forces_conserve_momentum_in_every_dimension(seed
     along every coordinate (sum_k G_ik = 0)."""
     simulation = _box(dim, seed, hourglass=HourglassViscosity(coefficient=1.0))
     work, state = simulation.workspace, simulation.state
-    work.loops = planar_loops(dim)
     rng = np.random.default_rng(seed)
     work.prepare(state)
     _random_stress(state, rng, dim)
@@ -106,7 +102,6 @@ def test_internal_and_hourglass_forces_conserve_momentum_in_every_dimension(seed
 def test_the_hourglass_viscosity_dissipates_what_it_reports_and_ignores_linear_motion(seed, dim):
     simulation = _box(dim, seed, hourglass=HourglassViscosity(coefficient=1.0))
     work, state = simulation.workspace, simulation.state
-    work.loops = planar_loops(dim)
     work.prepare(state)
     work.update_material(state, 1e-9)
     state.deviatoric_stress[...] = 0.0
@@ -123,37 +118,12 @@ def test_the_hourglass_viscosity_dissipates_what_it_reports_and_ignores_linear_m
     assert float(work.hourglass_power.sum()) < 1e-20 * dissipated + 1e-24
 
 
-@settings(max_examples=10, deadline=None)
-@given(seed=st.integers(0, 10_000))
-def test_the_generic_loops_agree_with_the_hand_unrolled_2d_loops(seed):
-    """Twenty steps of a plastic 2-D block with hourglass and bulk viscosity: the generic loops
-    (specialised for D = 2) and the hand-unrolled ones give the same positions and stresses
-    to 1e-12 relative (their sums are ordered alike; fused multiply-adds may differ)."""
-    material = mf.materials.JohnsonCook.low_strength_4340_steel()
-    points, volumes, _ = box_lattice([0.0, 0.0], BOXES[2], SPACING)
-    velocity = 40.0 * np.random.default_rng(seed).standard_normal(points.shape)
-    runs = []
-    for generic in (False, True):
-        simulation = _simulation(points, volumes, velocity, material=material, hourglass=HourglassViscosity())
-        if generic:
-            simulation.workspace.loops = planar_loops(2)
-            simulation.workspace.prepare(simulation.state)
-        simulation.run(1.0, max_steps=20, progress=False)
-        runs.append(simulation.state)
-    unrolled, generic = runs
-    displacement = np.abs(unrolled.position - points).max()
-    assert displacement > 0.01 * SPACING
-    assert np.abs(generic.position - unrolled.position).max() < 1e-12 * displacement
-    stress = np.abs(unrolled.deviatoric_stress).max()
-    assert np.abs(generic.deviatoric_stress - unrolled.deviatoric_stress).max() < 1e-9 * stress
-
-
 @pytest.mark.parametrize("dim", [1, 2, 3])
 def test_the_force_record_holds_its_fields_where_record_offsets_says(dim):
     """After a step's force, with the hourglass viscosity on, the record's ``scale`` column is
     each particle's c = V0 mu, its ``scaled_rate`` block c Fdot and its ``scaled_error`` c
-    (Fdot X - v): the layout the loops write is the named one (the 2-D loops take their
-    offsets from `record_offsets`, the template computes its own)."""
+    (Fdot X - v): the layout the loops write is the named one (the template computes its
+    offsets inside each loop rather than from `record_offsets`)."""
     from meshfree.formulations._solid_loops import record_offsets, record_width
 
     simulation = _box(dim, 7, hourglass=HourglassViscosity(coefficient=1.0))
@@ -174,13 +144,16 @@ def test_the_force_record_holds_its_fields_where_record_offsets_says(dim):
 
 
 @settings(max_examples=100, deadline=None)
-@given(entries=st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9))
-def test_principal_stretches_are_the_extreme_singular_values_of_f(entries):
-    """In 3-D (against numpy's SVD), for F = I + a random matrix, det F away from 0."""
-    F = np.eye(3) + np.reshape(entries, (3, 3))
+@given(entries=st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9),
+       geometry=st.sampled_from([(2, False), (2, True), (3, False)]))
+def test_principal_stretches_are_the_extreme_singular_values_of_f(entries, geometry):
+    """In 2-D (planar and axisymmetric loops) and 3-D, against numpy's SVD, for F = I + a
+    random matrix, det F away from 0."""
+    dim, axisymmetric = geometry
+    F = np.eye(dim) + np.reshape(entries[:dim * dim], (dim, dim))
     if abs(np.linalg.det(F)) < 1e-3:
         return
-    smallest, largest = planar_loops(3).principal_stretches(F.ravel(), 0)
+    smallest, largest = solid_loops(dim, axisymmetric).principal_stretches(F.ravel(), 0)
     singular = np.linalg.svd(F, compute_uv=False)
     # The trigonometric solution loses half the digits at a repeated eigenvalue (arccos near
     # +-1): 1e-9 measured, ample for the time step and the update threshold it sets.
@@ -243,3 +216,10 @@ def test_a_symmetry_plane_holds_the_particles_on_it_and_refuses_axisymmetric_geo
     message = mf.boundaries.SymmetryPlane(axis=0).check_geometry(mf.geometry.Axisymmetric())
     assert "symmetry_axis" in message
     assert "axis 2" in mf.boundaries.SymmetryPlane(axis=2).check_geometry(mf.geometry.Planar(dimension=2))
+
+
+@pytest.mark.parametrize("dim, axisymmetric, expected", [(4, False, "1, 2 and 3 dimensions, got 4"),
+                                                        (3, True, "2 coordinates .R, Z., got 3")])
+def test_the_loops_refuse_a_geometry_they_do_not_have(dim, axisymmetric, expected):
+    with pytest.raises(ValueError, match=expected):
+        solid_loops(dim, axisymmetric)

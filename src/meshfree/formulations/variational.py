@@ -63,21 +63,21 @@ Stabilisation, both deposited as heat and reported as their own lines of the ene
 
 **Dimensions and bodies.** The formulation is the same in planar geometry of 1, 2 or 3
 dimensions (the in-plane block is then D x D and there is no hoop term) and in axisymmetric
-geometry. Its loops below are unrolled by hand for 2-D; for 1-D and 3-D they are the template
-`meshfree.formulations._solid_loops`, specialised per dimension (`planar_loops`). Up to three
-mirror planes (the axis, planes of symmetry, an anvil; one normal to each axis) give the
-reference its images. With several bodies (the field ``body``, `meshfree.bodies`) the pairs
-join particles of one body only, so bodies meet only through a contact between them.
+geometry. Its loops are written once, as the template `meshfree.formulations._solid_loops`,
+specialised per dimension and geometry (`solid_loops`). Up to three mirror planes (the axis,
+planes of symmetry, an anvil; one normal to each axis) give the reference its images. With
+several bodies (the field ``body``, `meshfree.bodies`) the pairs join particles of one body
+only, so bodies meet only through a contact between them.
 
 The step runs in four compiled loops over the particles, each parallel and on buffers kept
 in the `SolidWorkspace` (no array of the particle count is allocated per step):
 
-1. ``_kinematics``: F, F^-1, Fdot, J, L, the density and smoothing length, div U and the
+1. ``kinematics``: F, F^-1, Fdot, J, L, the density and smoothing length, div U and the
    hourglass sums, in one pass over each particle's reference pairs;
 2. the material's own update (`meshfree.materials`), compiled for the built-in ones;
 3. ``_dissipation``: the bulk viscous pressure, the hourglass factor and the heat they
-   release; ``_weighted_stress``: the weighted Piola stress ``V0 P`` per particle;
-4. ``_gather_forces``: the internal force over the transposed pairs (no write conflicts),
+   release; ``weighted_stress``: the weighted Piola stress ``V0 P`` per particle;
+4. ``gather_forces``: the internal force over the transposed pairs (no write conflicts),
    with the hourglass errors of each pair recomputed rather than stored.
 """
 
@@ -93,11 +93,11 @@ from ..geometry import Geometry
 from ..integrators import kinetic_energy
 from ..materials import Kinematics, Material
 from ..specialise import specialised
-from ._solid_loops import record_offsets, record_width
+from ._solid_loops import record_width
 from .base import Formulation, Workspace
 from .reference import MAX_PLANES, part_tables, reference_pairs
 
-__all__ = ["VariationalSolid", "SolidWorkspace", "ReferenceNotAtRest", "REFERENCE_TOLERANCE", "planar_loops"]
+__all__ = ["VariationalSolid", "SolidWorkspace", "ReferenceNotAtRest", "REFERENCE_TOLERANCE", "solid_loops"]
 
 #: Largest deviation of F from the identity (largest entry of ``abs(F - I)``) accepted in the
 #: reference configuration (round-off of a consistent basis is 1e-12; SPH's at a free surface
@@ -326,8 +326,7 @@ class SolidWorkspace(Workspace):
     #: or None.
     contact_pending_since: int | None = None
     kinematics: Kinematics | None = None
-    #: The loops of a step for 1-D and 3-D planar geometry (`planar_loops`), or None: the
-    #: hand-unrolled 2-D loops of this module.
+    #: The loops of a step, specialised for the geometry (`solid_loops`).
     loops: object = None
     #: The body index of each particle (`meshfree.bodies`), or None for one body: the pairs
     #: join particles of one body only.
@@ -370,8 +369,7 @@ class SolidWorkspace(Workspace):
             positions_moved_by_boundaries=any("position" in boundary.writes and not _mirrors_contact(boundary)
                                               for boundary in boundaries),
         )
-        if dim != 2:
-            workspace.loops = planar_loops(dim)
+        workspace.loops = solid_loops(dim, workspace.axisymmetric)
         full = workspace.velocity_gradient
         workspace.kinematics = Kinematics(velocity_gradient=full[:, :dim, :dim], full_velocity_gradient=full,
                                           divergence=workspace.divergence, on_axis=on_axis)
@@ -434,9 +432,8 @@ class SolidWorkspace(Workspace):
         Positions moved by hand between two runs are found by `begin_run`."""
         self.step_dt = 0.0 if dt is None else float(dt)
         if dt is None or self.positions_moved_by_boundaries:
-            deformation_gradient = _deformation_gradient if self.loops is None else self.loops.deformation_gradient
-            deformation_gradient(state.position, self.row_bounds, self.neighbour, self.pair_weights, self.part_sign,
-                                 self.part_shift, self.deformation_gradient)
+            self.loops.deformation_gradient(state.position, self.row_bounds, self.neighbour, self.pair_weights,
+                                            self.part_sign, self.part_shift, self.deformation_gradient)
             dt = 0.0
         self._kinematics(state, float(dt))
 
@@ -450,26 +447,20 @@ class SolidWorkspace(Workspace):
     def end_run(self, state) -> None:
         self.position_between_runs[...] = state.position
 
+    def _on_axis_bytes(self) -> np.ndarray:
+        """The on-axis flags as the loops read them: a ``uint8`` view (the module docstring of
+        `meshfree.formulations._solid_loops` says why)."""
+        return self.on_axis.view(np.uint8)
+
     def _kinematics(self, state, dt) -> None:
-        if self.loops is not None:
-            self.folded_count, self.least_stretch = self.loops.kinematics(
-                state.velocity, dt, self.row_bounds, self.neighbour, self.pair_weights, self.part_sign,
-                self.hourglass_reference_moment, self.hourglass_reference_sum, self.formulation.hourglass is not None,
-                self.reference_smoothing_length, self.stable_length_reference, self.reference_density,
-                self.deformation_gradient, self.inverse_deformation, self.deformation_rate, self.volume_ratio,
-                self.velocity_gradient, self.divergence, state.smoothing_length, self.stable_length, state.density,
-                self.hourglass_moment, self.hourglass_sum, self.hourglass_power, self.folded,
-            )
-            return
-        self.folded_count, self.least_stretch = _kinematics(
+        self.folded_count, self.least_stretch = self.loops.kinematics(
             state.velocity, state.position, dt, self.row_bounds, self.neighbour, self.pair_weights, self.part_sign,
-            self.hourglass_reference_moment, self.hourglass_reference_sum,
-            self.formulation.hourglass is not None, self.reference_position, self.on_axis,
-            self.axisymmetric, self.reference_smoothing_length, self.stable_length_reference, self.reference_density,
-            self.deformation_gradient, self.inverse_deformation, self.deformation_rate, self.hoop_stretch,
-            self.volume_ratio, self.velocity_gradient, self.divergence, state.smoothing_length, self.stable_length,
-            state.density,
-            self.hourglass_moment, self.hourglass_sum, self.hourglass_power, self.folded,
+            self.hourglass_reference_moment, self.hourglass_reference_sum, self.formulation.hourglass is not None,
+            self.reference_position, self._on_axis_bytes(), self.reference_smoothing_length,
+            self.stable_length_reference, self.reference_density, self.deformation_gradient, self.inverse_deformation,
+            self.deformation_rate, self.hoop_stretch, self.volume_ratio, self.velocity_gradient, self.divergence,
+            state.smoothing_length, self.stable_length, state.density, self.hourglass_moment, self.hourglass_sum,
+            self.hourglass_power, self.folded,
         )
 
     def update_material(self, state, dt) -> None:
@@ -491,31 +482,16 @@ class SolidWorkspace(Workspace):
         """Internal force over mass (module docstring) into ``out``, U_R = 0 on the axis, then
         the boundaries' forces."""
         hourglass = self.formulation.hourglass is not None
-        if self.loops is not None:
-            self.loops.weighted_stress(
-                state.deviatoric_stress, state.pressure, self.viscous_pressure, self.inverse_deformation,
-                self.volume_ratio, self.reference_volume, self.reference_position, self.hourglass_moment,
-                self.hourglass_scale, hourglass, self.deformation_rate, state.velocity, self.row_bounds,
-                self.owner_record,
-            )
-            self.loops.gather_forces(
-                state.velocity, self.reference_position, self.transpose_bounds, self.transpose_owner,
-                self.transpose_weights, self.part_sign, self.part_shift, self.owner_record, self.hourglass_sum,
-                self.hourglass_scale, hourglass, state.mass, out,
-            )
-            self.add_boundary_accelerations(state, out)
-            return
-        _weighted_stress(
+        self.loops.weighted_stress(
             state.deviatoric_stress, state.pressure, self.viscous_pressure, self.inverse_deformation,
-            self.hoop_stretch, self.volume_ratio, self.reference_volume, self.reference_position, self.on_axis,
-            self.axisymmetric, self.hourglass_moment, self.hourglass_scale, hourglass, self.deformation_rate,
+            self.hoop_stretch, self.volume_ratio, self.reference_volume, self.reference_position,
+            self._on_axis_bytes(), self.hourglass_moment, self.hourglass_scale, hourglass, self.deformation_rate,
             state.velocity, self.row_bounds, self.owner_record, self.hoop_force,
         )
-        _gather_forces(
+        self.loops.gather_forces(
             state.velocity, self.reference_position, self.transpose_bounds, self.transpose_owner,
-            self.transpose_weights, self.part_sign, self.part_shift, self.owner_record,
-            self.hoop_force, self.hourglass_sum, self.hourglass_scale, hourglass,
-            state.mass, self.on_axis, self.axisymmetric, out,
+            self.transpose_weights, self.part_sign, self.part_shift, self.owner_record, self.hoop_force,
+            self.hourglass_sum, self.hourglass_scale, hourglass, state.mass, self._on_axis_bytes(), out,
         )
         self.add_boundary_accelerations(state, out)
 
@@ -581,11 +557,8 @@ class SolidWorkspace(Workspace):
         central-difference scheme does) is the update's energy jump, counted in
         ``reference_energy_jump`` and left in the energy account's error."""
         dim = self.deformation_gradient.shape[1]
-        if self.loops is None:
-            _compose(self.deformation_gradient, self.hoop_stretch, self.previous_deformation,
-                     self.previous_hoop_stretch)
-        else:
-            self.loops.compose(self.deformation_gradient, self.previous_deformation)
+        self.loops.compose(self.deformation_gradient, self.hoop_stretch, self.previous_deformation,
+                           self.previous_hoop_stretch)
         self.reference_smoothing_length[...] = self.initial_smoothing_length * _largest_stretch(self.previous_deformation)
         self.reference_position[...] = state.position
         self.reference_volume[...] = state.mass / state.density
@@ -720,18 +693,15 @@ def _largest_stretch(F) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- compiled loops
-# Where the fields of a 2-D record start (`_solid_loops.record_offsets`); module constants, so
-# that the compiled loops below index by constants.
-_PIOLA, _RATE, _ERROR, _SCALE = (record_offsets(2)[name] for name in ("weighted_piola", "scaled_rate",
-                                                                 "scaled_error", "scale"))
-
-
-def planar_loops(dim: int):
-    """The step's loops for planar geometry in ``dim`` dimensions: the template
-    `meshfree.formulations._solid_loops` specialised for it (`meshfree.specialise`)."""
+def solid_loops(dim: int, axisymmetric: bool = False):
+    """The step's loops in ``dim`` dimensions, planar or (2-D) axisymmetric: the template
+    `meshfree.formulations._solid_loops` specialised for that geometry (`meshfree.specialise`)."""
     if dim not in (1, 2, 3):
         raise ValueError(f"the variational solid's loops exist in 1, 2 and 3 dimensions, got {dim!r}")
-    return specialised("meshfree.formulations._solid_loops", (("DIMENSION", int(dim)),))
+    if axisymmetric and dim != 2:
+        raise ValueError(f"axisymmetric geometry has 2 coordinates (R, Z), got {dim!r}")
+    return specialised("meshfree.formulations._solid_loops",
+                       (("DIMENSION", int(dim)), ("AXISYMMETRIC", bool(axisymmetric))))
 
 
 @numba.njit(cache=True)
@@ -779,171 +749,10 @@ def _through_the_axis(position, velocity, attached):
 
 
 @numba.njit(cache=True, parallel=True)
-def _compose(F, hoop, previous, previous_hoop):
-    """previous <- F previous (2 x 2 per particle), previous_hoop <- hoop previous_hoop."""
-    for i in numba.prange(F.shape[0]):
-        p00, p01, p10, p11 = previous[i, 0, 0], previous[i, 0, 1], previous[i, 1, 0], previous[i, 1, 1]
-        previous[i, 0, 0] = F[i, 0, 0] * p00 + F[i, 0, 1] * p10
-        previous[i, 0, 1] = F[i, 0, 0] * p01 + F[i, 0, 1] * p11
-        previous[i, 1, 0] = F[i, 1, 0] * p00 + F[i, 1, 1] * p10
-        previous[i, 1, 1] = F[i, 1, 0] * p01 + F[i, 1, 1] * p11
-        previous_hoop[i] *= hoop[i]
-
-
-@numba.njit(cache=True, parallel=True)
 def _hourglass_scale(V0, coefficient, density, sound_speed, smoothing_length, out):
     """c_i = V0_i mu_i, mu_i = coefficient rho_i c_i h_i (`HourglassViscosity`)."""
     for i in numba.prange(out.size):
         out[i] = V0[i] * coefficient * density[i] * sound_speed[i] * smoothing_length[i]
-
-
-@numba.njit(cache=True, parallel=True, fastmath={"contract"})
-def _deformation_gradient(position, bounds, neighbour, pair_weights, sign, shift, F_out):
-    """F_i = sum_k (x_k - x_i) (x) G_ik over the pairs, an image in part p at
-    sign[p] x_k + shift[p] (`meshfree.formulations.reference`)."""
-    G0, G1 = pair_weights[0], pair_weights[1]
-    for i in numba.prange(position.shape[0]):
-        f00 = f01 = f10 = f11 = 0.0
-        xi0, xi1 = position[i, 0], position[i, 1]
-        for part in range(bounds.shape[1] - 1):
-            s0, s1, t0, t1 = sign[part, 0], sign[part, 1], shift[part, 0], shift[part, 1]
-            for p in range(bounds[i, part], bounds[i, part + 1]):
-                k = neighbour[p]
-                dx0 = s0 * position[k, 0] + t0 - xi0
-                dx1 = s1 * position[k, 1] + t1 - xi1
-                g0, g1 = G0[p], G1[p]
-                f00 += dx0 * g0
-                f01 += dx0 * g1
-                f10 += dx1 * g0
-                f11 += dx1 * g1
-        F_out[i, 0, 0], F_out[i, 0, 1], F_out[i, 1, 0], F_out[i, 1, 1] = f00, f01, f10, f11
-
-
-@numba.njit(cache=True, parallel=True, fastmath={"contract"})
-def _kinematics(velocity, position, dt, bounds, neighbour, pair_weights, sign, reference_moment, reference_sum,
-                hourglass, reference_position, on_axis, axisymmetric, h0, stable0, rho0, F, Finv_out, Fdot_out, hoop_out,
-                J_out, L_out, divergence_out, h_out, stable_out, density_out, moment_out, sum_out, power_out, folded):
-    """Per particle, in 2-D: Fdot, F advanced to ``F + dt Fdot`` (in place), F^-1, the hoop
-    stretch, J, the physical velocity gradient L = Fdot F^-1 (with L_tt = Fdot_tt / F_tt),
-    div U, rho_0 / J, h_0 and the stable length at the reference times the smallest principal
-    stretch and, with ``hourglass``, the
-    sums over the pairs of w e (x) X, w e and w |e|^2 of the errors e_ik = Fdot_i X_ik - v_ik.
-    They are expanded as Fdot M - A, Fdot S - B and Fdot:(Fdot M) - 2 Fdot:A + C with the
-    reference sums M = sum w X (x) X, S = sum w X and the sums A = sum w v (x) X,
-    B = sum w v, C = sum w |v|^2 taken in the same pass as Fdot. An image in part p moves
-    with sign[p] v (`meshfree.formulations.reference`). A particle with det F <= 0 is
-    flagged in ``folded`` (its F is kept; the rest is computed with F = I, Fdot = 0, so that
-    nothing downstream divides by zero before the run stops). A particle without pairs
-    (detached) keeps its F, J, density and smoothing length, with no rate. Returns how many
-    particles are folded and the principal stretch farthest from 1 over the particles with
-    pairs, as a ratio <= 1."""
-    n = velocity.shape[0]
-    G0, G1, W, WX0, WX1 = pair_weights[0], pair_weights[1], pair_weights[2], pair_weights[3], pair_weights[4]
-    count = 0
-    least = 1.0
-    for i in numba.prange(n):
-        if bounds[i, 0] == bounds[i, bounds.shape[1] - 1]:
-            # A detached particle (no pairs) keeps its F, J, density and smoothing length.
-            folded[i] = False
-            Fdot_out[i, 0, 0] = Fdot_out[i, 0, 1] = Fdot_out[i, 1, 0] = Fdot_out[i, 1, 1] = 0.0
-            for a in range(3):
-                for b in range(3):
-                    L_out[i, a, b] = 0.0
-            divergence_out[i] = 0.0
-            moment_out[i, 0, 0] = moment_out[i, 0, 1] = moment_out[i, 1, 0] = moment_out[i, 1, 1] = 0.0
-            sum_out[i, 0] = sum_out[i, 1] = 0.0
-            power_out[i] = 0.0
-            continue
-        d00 = d01 = d10 = d11 = 0.0
-        a00 = a01 = a10 = a11 = 0.0
-        b0 = b1 = 0.0
-        c_sum = 0.0
-        vi0, vi1 = velocity[i, 0], velocity[i, 1]
-        for part in range(bounds.shape[1] - 1):
-            s0, s1 = sign[part, 0], sign[part, 1]
-            for p in range(bounds[i, part], bounds[i, part + 1]):
-                k = neighbour[p]
-                dv0 = s0 * velocity[k, 0] - vi0
-                dv1 = s1 * velocity[k, 1] - vi1
-                g0, g1 = G0[p], G1[p]
-                d00 += dv0 * g0
-                d01 += dv0 * g1
-                d10 += dv1 * g0
-                d11 += dv1 * g1
-                if hourglass:
-                    w, wx0, wx1 = W[p], WX0[p], WX1[p]
-                    a00 += dv0 * wx0
-                    a01 += dv0 * wx1
-                    a10 += dv1 * wx0
-                    a11 += dv1 * wx1
-                    b0 += w * dv0
-                    b1 += w * dv1
-                    c_sum += w * (dv0 * dv0 + dv1 * dv1)
-        f00 = F[i, 0, 0] + dt * d00
-        f01 = F[i, 0, 1] + dt * d01
-        f10 = F[i, 1, 0] + dt * d10
-        f11 = F[i, 1, 1] + dt * d11
-        F[i, 0, 0], F[i, 0, 1], F[i, 1, 0], F[i, 1, 1] = f00, f01, f10, f11
-        det = f00 * f11 - f01 * f10
-        folded[i] = False
-        if not det > 0.0:
-            folded[i] = True
-            count += 1
-            f00, f01, f10, f11 = 1.0, 0.0, 0.0, 1.0
-            d00 = d01 = d10 = d11 = 0.0
-            det = 1.0
-        inv = 1.0 / det
-        g00, g01, g10, g11 = f11 * inv, -f01 * inv, -f10 * inv, f00 * inv
-        hoop = 1.0
-        hoop_rate = 0.0
-        if axisymmetric:
-            if on_axis[i]:
-                hoop = f00
-                hoop_rate = d00
-            else:
-                hoop = position[i, 0] / reference_position[i, 0]
-                hoop_rate = vi0 / reference_position[i, 0]
-        Finv_out[i, 0, 0], Finv_out[i, 0, 1], Finv_out[i, 1, 0], Finv_out[i, 1, 1] = g00, g01, g10, g11
-        Fdot_out[i, 0, 0], Fdot_out[i, 0, 1], Fdot_out[i, 1, 0], Fdot_out[i, 1, 1] = d00, d01, d10, d11
-        hoop_out[i] = hoop
-        J = det * hoop
-        J_out[i] = J
-        density_out[i] = rho0[i] / J
-        L00 = d00 * g00 + d01 * g10
-        L11 = d10 * g01 + d11 * g11
-        L22 = hoop_rate / hoop if axisymmetric else 0.0
-        L_out[i, 0, 0] = L00
-        L_out[i, 0, 1] = d00 * g01 + d01 * g11
-        L_out[i, 1, 0] = d10 * g00 + d11 * g10
-        L_out[i, 1, 1] = L11
-        L_out[i, 0, 2] = L_out[i, 1, 2] = L_out[i, 2, 0] = L_out[i, 2, 1] = 0.0
-        L_out[i, 2, 2] = L22
-        divergence_out[i] = L00 + L11 + L22
-        # The principal stretches: the singular values of F.
-        a2 = f00 * f00 + f10 * f10
-        b2 = f01 * f01 + f11 * f11
-        c2 = f00 * f01 + f10 * f11
-        root = np.sqrt(0.25 * (a2 - b2) ** 2 + c2 * c2)
-        smallest = np.sqrt(max(0.5 * (a2 + b2) - root, 0.0))
-        h_out[i] = h0[i] * smallest
-        stable_out[i] = stable0[i] * smallest
-        least = min(least, min(smallest, 1.0 / np.sqrt(0.5 * (a2 + b2) + root)))
-        if hourglass:
-            M00, M01 = reference_moment[i, 0, 0], reference_moment[i, 0, 1]
-            M10, M11 = reference_moment[i, 1, 0], reference_moment[i, 1, 1]
-            dm00 = d00 * M00 + d01 * M10
-            dm01 = d00 * M01 + d01 * M11
-            dm10 = d10 * M00 + d11 * M10
-            dm11 = d10 * M01 + d11 * M11
-            moment_out[i, 0, 0] = dm00 - a00
-            moment_out[i, 0, 1] = dm01 - a01
-            moment_out[i, 1, 0] = dm10 - a10
-            moment_out[i, 1, 1] = dm11 - a11
-            sum_out[i, 0] = d00 * reference_sum[i, 0] + d01 * reference_sum[i, 1] - b0
-            sum_out[i, 1] = d10 * reference_sum[i, 0] + d11 * reference_sum[i, 1] - b1
-            power_out[i] = (d00 * dm00 + d01 * dm01 + d10 * dm10 + d11 * dm11
-                            - 2.0 * (d00 * a00 + d01 * a01 + d10 * a10 + d11 * a11) + c_sum)
-    return count, least
 
 
 @numba.njit(cache=True, parallel=True)
@@ -970,124 +779,3 @@ def _dissipation(density, sound_speed, smoothing_length, divergence, mass, V0, d
             hourglass_heat[i] += released
             total += released
         heat[i] = total
-
-
-@numba.njit(cache=True, parallel=True)
-def _weighted_stress(deviatoric, pressure, viscous_pressure, Finv, hoop, J, V0, X0, on_axis, axisymmetric,
-                     hourglass_moment, hourglass_scale, hourglass, Fdot, velocity, bounds, record, hoop_force):
-    """Per particle, the record the force gather reads: V0 P (first Piola-Kirchhoff,
-    P = J sigma F^-T, sigma with the pressure P + q) plus the hourglass term
-    c_i sum_k w_ik e_ik (x) X_ik; c_i Fdot_i; c_i (Fdot_i X_i - v_i); c_i. The hoop Piola
-    stress goes to ``hoop_force`` (off the axis) or into the RR entry (on the axis, where the
-    hoop rate is dU_R/dR). A detached particle (no pairs) has none: its stress takes no part
-    in the internal force."""
-    n = Finv.shape[0]
-    for i in numba.prange(n):
-        if bounds[i, 0] == bounds[i, bounds.shape[1] - 1]:
-            hoop_force[i] = 0.0
-            continue
-        total_pressure = pressure[i] + viscous_pressure[i]
-        s00 = deviatoric[i, 0, 0] - total_pressure
-        s01 = deviatoric[i, 0, 1]
-        s10 = deviatoric[i, 1, 0]
-        s11 = deviatoric[i, 1, 1] - total_pressure
-        scale = V0[i] * J[i]
-        g00, g01, g10, g11 = Finv[i, 0, 0], Finv[i, 0, 1], Finv[i, 1, 0], Finv[i, 1, 1]
-        # P_aA = J sigma_ab (F^-1)_Ab
-        p00 = scale * (s00 * g00 + s01 * g01)
-        p01 = scale * (s00 * g10 + s01 * g11)
-        p10 = scale * (s10 * g00 + s11 * g01)
-        p11 = scale * (s10 * g10 + s11 * g11)
-        c = hourglass_scale[i] if hourglass else 0.0
-        if hourglass:
-            p00 += c * hourglass_moment[i, 0, 0]
-            p01 += c * hourglass_moment[i, 0, 1]
-            p10 += c * hourglass_moment[i, 1, 0]
-            p11 += c * hourglass_moment[i, 1, 1]
-        hoop_force[i] = 0.0
-        if axisymmetric:
-            piola_hoop = J[i] * (deviatoric[i, 2, 2] - total_pressure) / hoop[i]
-            if on_axis[i]:
-                p00 += V0[i] * piola_hoop
-            else:
-                hoop_force[i] = V0[i] * piola_hoop / X0[i, 0]
-        record[i, _PIOLA], record[i, _PIOLA + 1] = p00, p01
-        record[i, _PIOLA + 2], record[i, _PIOLA + 3] = p10, p11
-        D00, D01, D10, D11 = Fdot[i, 0, 0], Fdot[i, 0, 1], Fdot[i, 1, 0], Fdot[i, 1, 1]
-        record[i, _RATE], record[i, _RATE + 1] = c * D00, c * D01
-        record[i, _RATE + 2], record[i, _RATE + 3] = c * D10, c * D11
-        record[i, _ERROR] = c * (D00 * X0[i, 0] + D01 * X0[i, 1] - velocity[i, 0])
-        record[i, _ERROR + 1] = c * (D10 * X0[i, 0] + D11 * X0[i, 1] - velocity[i, 1])
-        record[i, _SCALE] = c
-
-
-@numba.njit(cache=True, parallel=True, fastmath={"contract"})
-def _gather_forces(velocity, reference_position, bounds, transpose_owner, transpose_weights, sign, shift, record,
-                   hoop_force, hourglass_sum, hourglass_scale, hourglass, mass, on_axis, axisymmetric, out):
-    """a_k = f_k / m_k with f_k = -sum_i (V0 P)_i G_ik - hoop + the hourglass terms
-    w_ik c_i e_ik of each owner i - c_k sum_j w_kj e_kj, gathered over the transposed pairs
-    (no write conflicts between threads). The owner i sees k directly or through an image
-    S X_k + t (part p of the row: S = diag(sign[p]), t = shift[p]), with the velocity S v_k;
-    the force on k of that pair is S times the force on the image. With the owner's record
-    (`_weighted_stress`), c_i e_ik = c_i Fdot_i (S X_k + t) - c_i S v_k - c_i (Fdot_i X_i -
-    v_i), so over the pairs of one part
-
-        f_k += S [-sum (V0 P G)] + (S A S) X_k + S A t - v_k sum w c - S sum w c (Fdot X - v)
-
-    with A = sum w c Fdot; the loop sums only the owners' factors."""
-    n = mass.size
-    G0, G1, W = transpose_weights[0], transpose_weights[1], transpose_weights[2]
-    for k in numba.prange(n):
-        stress0 = stress1 = 0.0
-        rr = rz = zr = zz = 0.0  # S A S, summed over the parts
-        off0 = off1 = 0.0  # S A t
-        scale = 0.0  # sum of w c
-        own0 = own1 = 0.0  # S sum w c (Fdot X - v)
-        for part in range(bounds.shape[1] - 1):
-            start, stop = bounds[k, part], bounds[k, part + 1]
-            if start == stop:
-                continue
-            s0, s1, t0, t1 = sign[part, 0], sign[part, 1], shift[part, 0], shift[part, 1]
-            ps0 = ps1 = 0.0
-            a00 = a01 = a10 = a11 = 0.0
-            b = c0 = c1 = 0.0
-            for t in range(start, stop):
-                i = transpose_owner[t]
-                g0, g1 = G0[t], G1[t]
-                ps0 += record[i, _PIOLA] * g0 + record[i, _PIOLA + 1] * g1
-                ps1 += record[i, _PIOLA + 2] * g0 + record[i, _PIOLA + 3] * g1
-                if hourglass:
-                    w = W[t]
-                    a00 += w * record[i, _RATE]
-                    a01 += w * record[i, _RATE + 1]
-                    a10 += w * record[i, _RATE + 2]
-                    a11 += w * record[i, _RATE + 3]
-                    b += w * record[i, _SCALE]
-                    c0 += w * record[i, _ERROR]
-                    c1 += w * record[i, _ERROR + 1]
-            stress0 += s0 * ps0
-            stress1 += s1 * ps1
-            if hourglass:
-                rr += a00
-                rz += s0 * s1 * a01
-                zr += s0 * s1 * a10
-                zz += a11
-                off0 += s0 * (a00 * t0 + a01 * t1)
-                off1 += s1 * (a10 * t0 + a11 * t1)
-                scale += b
-                own0 += s0 * c0
-                own1 += s1 * c1
-        f0 = -stress0
-        f1 = -stress1
-        if hourglass:
-            X0, X1 = reference_position[k, 0], reference_position[k, 1]
-            f0 += X0 * rr + X1 * rz + off0 - velocity[k, 0] * scale - own0
-            f1 += X0 * zr + X1 * zz + off1 - velocity[k, 1] * scale - own1
-            f0 -= hourglass_scale[k] * hourglass_sum[k, 0]
-            f1 -= hourglass_scale[k] * hourglass_sum[k, 1]
-        if axisymmetric:
-            f0 -= hoop_force[k]
-            if on_axis[k]:
-                f0 = 0.0
-        out[k, 0] = f0 / mass[k]
-        out[k, 1] = f1 / mass[k]
