@@ -71,8 +71,12 @@ def test_bodies_of_unlike_fields_are_refused_by_name():
     material = _material()
     initial = _block([0.0, 0.0], [1e-3, 1e-3], 0.0)
     gas = mf.materials.IdealGas(eos=mf.eos.IdealGasEOS(gamma=5.0 / 3.0))
-    with pytest.raises(ValueError, match="same internal fields"):
+    with pytest.raises(ValueError, match="sets \\['deviatoric_stress', 'flow_work', 'plastic_strain', 'plastic_work', "
+                                         "'temperature'\\], which its material IdealGas does not carry"):
         combine_bodies([Body(name="a", material=material, initial=initial), Body(name="b", material=gas, initial=initial)])
+    unset = {key: value for key, value in initial.items() if key != "temperature"}
+    with pytest.raises(ValueError, match="body 'b' does not set \\['temperature'\\], internal fields of its material"):
+        combine_bodies([Body(name="a", material=material, initial=initial), Body(name="b", material=material, initial=unset)])
     fewer = {key: value for key, value in initial.items() if key != "velocity"}
     with pytest.raises(ValueError, match="they differ in \\['velocity'\\]"):
         combine_bodies([Body(name="a", material=material, initial=initial), Body(name="b", material=material, initial=fewer)])
@@ -235,3 +239,49 @@ def test_every_body_is_in_one_vtk_series_named(tmp_path):
     assert upper.sum() == (simulation.state.body == 0).sum()
     np.testing.assert_array_equal(upper + mesh.point_data["body: lower"], 1.0)
     np.testing.assert_array_equal(mesh.point_data["body"], simulation.state.body)
+
+
+def _gas_block(lower, upper, gas):
+    points, volumes, _ = box_lattice(lower, upper, SPACING)
+    return {"position": points, "velocity": np.zeros_like(points), "mass": 1.2 * volumes, "density": 1.2,
+            "smoothing_length": 1.5 * SPACING, **gas.internal_fields, "specific_energy": 2e5}
+
+
+def test_a_gas_body_shares_a_scene_with_a_solid_body():
+    """A LagrangianGas body beside a Johnson-Cook body: the state carries both materials'
+    internal fields, each zero on the other body's particles, and each body is updated by its
+    own material (the gas's energy, the solid's stress). The solid's fields were once refused
+    beside a gas's; a union that dropped a field, or filled it with another value, fails."""
+    solid, gas = _material(), mf.materials.LagrangianGas(eos=mf.eos.IdealGasEOS(gamma=1.4))
+    bodies = [Body(name="plate", material=solid, initial=_block([0.0, 0.0], [2e-3, 2e-3], 0.0)),
+              Body(name="air", material=gas, initial=_gas_block([0.0, 2.5e-3], [2e-3, 4.5e-3], gas))]
+    simulation = mf.Simulation(bodies=bodies, geometry=mf.geometry.Planar(dimension=2),
+                               basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+                               formulation=VariationalSolid(reference_update=None),
+                               boundaries=[BodyContact(normal=Hertz(modulus=1e7))])
+    state = simulation.state
+    plate, air = (slice(*bounds) for bounds in body_ranges(state.body))
+    assert np.all(state.specific_energy[plate] == 0.0) and np.all(state.specific_energy[air] == 2e5)
+    assert np.all(state.temperature[air] == 0.0) and np.all(state.temperature[plate] == solid.room_temperature)
+    assert np.all(state.deviatoric_stress[air] == 0.0)
+    np.testing.assert_allclose(state.pressure[air], 0.4 * 1.2 * 2e5, rtol=1e-14)
+    simulation.run(1.0, max_steps=20, progress=False)
+    # The gas's free surfaces expand: its energy falls, and its stress stays a pressure.
+    assert np.all(state.deviatoric_stress[air] == 0.0) and state.specific_energy[air].min() < 2e5
+    assert np.all(state.specific_energy[plate] == 0.0)
+
+
+def test_a_gas_whose_energy_no_component_advances_is_refused_and_so_is_one_advanced_twice():
+    """IdealGas under the variational solid (which leaves the energy to the material) would keep
+    its initial energy; LagrangianGas under TotalLagrangian (which advances it) would have it
+    advanced twice. Both are refused before the first step, naming the field."""
+    gas = _gas_block([0.0], [2e-3], mf.materials.LagrangianGas())
+    common = dict(geometry=mf.geometry.Planar(dimension=1), basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()))
+    ideal = {key: value for key, value in gas.items() if key != "deposited_heat"}
+    with pytest.raises(mf.simulation.ConfigurationError, match="IdealGas \\(material\\) reads 'specific_energy', which "
+                                                               "VariationalSolid does not advance"):
+        mf.Simulation(initial=ideal, material=mf.materials.IdealGas(), formulation=VariationalSolid(), **common)
+    with pytest.raises(mf.simulation.ConfigurationError, match="LagrangianGas \\(material\\) and TotalLagrangian "
+                                                               "\\(formulation\\) both advance 'specific_energy'"):
+        mf.Simulation(initial=gas, material=mf.materials.LagrangianGas(),
+                      formulation=mf.formulations.TotalLagrangian(), **common)

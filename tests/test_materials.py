@@ -455,3 +455,55 @@ def test_a_composed_solid_is_the_built_in_material_to_the_bit():
     states = [taylor.build(material=material, radial_particles=5).run(8e-6, progress=False) for material in (solid, steel)]
     assert states[0].plastic_strain.max() > 0.1
     np.testing.assert_array_equal(states[0].storage, states[1].storage)
+
+
+# ---------------------------------------------------------------------- LagrangianGas
+def _compressed_gas(gamma, rate, steps, duration=0.01):
+    """A LagrangianGas particle compressed or expanded uniformly over ``duration`` in ``steps``
+    updates, as the variational solid moves it: L = diag(rate, 0, 0), and the density of
+    F_n+1 = F_n / (1 - dt rate). Its specific energy at the end, and the isentrope's e_0
+    (rho / rho_0)^(gamma - 1) at its density."""
+    gas = mf.materials.LagrangianGas(eos=mf.eos.IdealGasEOS(gamma=gamma))
+    state = ParticleState.allocate({"density", "specific_energy", "pressure", "sound_speed", "deposited_heat", "mass"},
+                                   particle_count=1, dim=1)
+    state.density[:], state.specific_energy[:], state.mass[:] = 1.2, 2e5, 1.0
+    gas.initialise(state)
+    dt = duration / steps
+    gradient = np.zeros((1, 3, 3))
+    gradient[0, 0, 0] = rate
+    kinematics = mf.materials.Kinematics(velocity_gradient=gradient[:, :1, :1], full_velocity_gradient=gradient,
+                                         divergence=np.full(1, rate), on_axis=np.zeros(1, dtype=bool))
+    for _ in range(steps):
+        state.density[:] *= 1.0 - dt * rate
+        gas.update(state, kinematics, dt)
+    return float(state.specific_energy[0]), 2e5 * (float(state.density[0]) / 1.2) ** (gamma - 1.0)
+
+
+@settings(max_examples=10, deadline=None)
+@given(gamma=st.floats(1.1, 3.0), rate=st.floats(-80.0, 80.0).filter(lambda value: abs(value) > 5.0))
+def test_a_lagrangian_gas_follows_the_isentrope_to_second_order(gamma, rate):
+    """Uniform compression or expansion without dissipation is isentropic: e = e_0 (rho /
+    rho_0)^(gamma - 1) along the densities the particle passes through. The energy update's
+    error falls as dt^2 (the observed order between 20 and 40 steps, 1.97 at rate -50/s); a
+    volume change off the densities' (div U dt (1 - div U dt / 2) / rho_n+1) or the pressure of
+    the step's start alone gives order 1 (1.00 and 0.97, measured on a re-implementation of
+    the update) and fails."""
+    errors = []
+    for steps in (20, 40):
+        energy, isentrope = _compressed_gas(gamma, rate, steps)
+        errors.append(abs(energy - isentrope))
+    assert errors[1] > 0.0 and 1.8 < np.log2(errors[0] / errors[1]) < 2.2
+
+
+def test_a_lagrangian_gas_counts_the_heat_it_is_given_once():
+    """Heat deposited into the gas raises its specific energy (and so its pressure) but not its
+    ``internal`` term: the energy account counts it in the line of the component that released
+    it. Counted twice, the variational solid's account of a gas would gain that heat."""
+    gas = mf.materials.LagrangianGas(eos=mf.eos.IdealGasEOS(gamma=1.4))
+    state = ParticleState.allocate({"density", "specific_energy", "pressure", "sound_speed", "deposited_heat", "mass"},
+                                   particle_count=3, dim=1)
+    state.density[:], state.specific_energy[:], state.mass[:] = 1.2, 2e5, 0.5
+    before = gas.energy_terms(state)["internal"]
+    gas.deposit_heat(state, np.array([10.0, 20.0, 30.0]))
+    assert gas.energy_terms(state)["internal"] == pytest.approx(before, rel=1e-14)
+    np.testing.assert_allclose(state.specific_energy, [2e5 + 10.0, 2e5 + 20.0, 2e5 + 30.0], rtol=1e-15)

@@ -46,6 +46,49 @@ def gas_state_loop(density, specific_energy, eos_parameters, pressure, sound_spe
 
 
 @numba.njit(cache=CACHE, parallel=True)
+def gas_energy_loop(density, velocity_gradient, dt, specific_energy, eos_parameters, pressure, sound_speed):
+    """The energy balance de = -P dv over the step, dv the change of the specific volume (from
+    the physical velocity gradient L, (n, 3, 3)) and P the mean of the step's two ends (the trapezoidal rule, `meshfree.materials.LagrangianGas`),
+    solved per particle by fixed-point iteration on the end pressure (a contraction of factor
+    about (gamma - 1) div U dt / 2), then P and the sound speed at the step's end. ``pressure``
+    holds the start's on entry."""
+    for p in numba.prange(density.size):
+        rho = density[p]
+        start_energy = specific_energy[p]
+        start_pressure = pressure[p]
+        # dv = (1 - det(I - dt L)) / rho_n+1: with L = Fdot F_n+1^-1, F_n = (I - dt L) F_n+1,
+        # so this is the change of the specific volume the formulation's density makes.
+        a = 1.0 - dt * velocity_gradient[p, 0, 0]
+        b = -dt * velocity_gradient[p, 0, 1]
+        c = -dt * velocity_gradient[p, 0, 2]
+        d = -dt * velocity_gradient[p, 1, 0]
+        e = 1.0 - dt * velocity_gradient[p, 1, 1]
+        f = -dt * velocity_gradient[p, 1, 2]
+        g = -dt * velocity_gradient[p, 2, 0]
+        h = -dt * velocity_gradient[p, 2, 1]
+        k = 1.0 - dt * velocity_gradient[p, 2, 2]
+        work = (1.0 - (a * (e * k - f * h) - b * (d * k - f * g) + c * (d * h - e * g))) / rho
+        end_pressure = start_pressure
+        energy = start_energy
+        speed = 0.0
+        for _ in range(GAS_ENERGY_ITERATIONS):
+            energy = start_energy - 0.5 * (start_pressure + end_pressure) * work
+            value, _, speed = eos_state(rho, energy, eos_parameters)  # noqa: F821
+            converged = abs(value - end_pressure) <= 1e-15 * abs(value)
+            end_pressure = value
+            if converged:
+                break
+        specific_energy[p] = energy
+        pressure[p] = end_pressure
+        sound_speed[p] = speed
+
+
+#: Iterations of `gas_energy_loop` at most (each multiplies the error by about
+#: (gamma - 1) div U dt / 2, below 0.1 at any Courant number the time step allows).
+GAS_ENERGY_ITERATIONS = 20
+
+
+@numba.njit(cache=CACHE, parallel=True)
 def flow_stress_loop(plastic_strain, strain_rate, temperature, flow_parameters, out):
     """sigma_Y per particle."""
     for p in numba.prange(out.size):

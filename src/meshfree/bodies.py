@@ -8,10 +8,14 @@ pairs join particles of one body only) lets them meet only through a contact bet
 (`meshfree.contacts.BodyContact`).
 
 Bodies of different materials share the particle state through `BodyMaterials`, which hands
-each body's particles (contiguous views of the state's arrays) to that body's material. Their
-materials must carry the same internal fields (two solids, e.g. Johnson-Cook copper and steel,
-or two gases); a gas body beside a solid body is refused before the first step, naming the
-fields that differ.
+each body's particles (contiguous views of the state's arrays) to that body's material. The
+state carries the internal fields of every body's material: a body sets those of its own
+material (and no other's), and a field of another body's material is zero on its particles,
+where nothing reads or advances it. So a gas body (`meshfree.materials.LagrangianGas`, its
+specific energy) shares a scene with a solid body (its deviatoric stress, plastic strain,
+temperature, ...): the gas particles carry a zero deviatoric stress, which the variational
+solid's force reads as a stress of pressure alone, and the solid's a zero specific energy,
+which its energy account does not count (each material reports its own body's terms).
 """
 
 from __future__ import annotations
@@ -49,9 +53,11 @@ class Body:
 
 def combine_bodies(bodies) -> tuple[dict, Material]:
     """The initial fields of all ``bodies``, body after body, with ``body`` (the index of each
-    particle's body), and their material: the one they share, or their `BodyMaterials`.
-    Raises ValueError naming what does not fit: materials of different internal fields, a
-    field given for some bodies only, an empty body."""
+    particle's body), and their material: the one they share, or their `BodyMaterials`. A
+    field of another body's material's internal fields is zero on a body's particles (module
+    docstring). Raises ValueError naming what does not fit: a field other than the materials'
+    internal fields given for some bodies only, a body that omits an internal field of its
+    material or sets one of another's, an empty body."""
     bodies = tuple(bodies)
     if not bodies or not all(isinstance(body, Body) for body in bodies):
         raise ValueError(f"bodies must be a non-empty sequence of meshfree.bodies.Body, got {bodies!r}")
@@ -62,33 +68,40 @@ def combine_bodies(bodies) -> tuple[dict, Material]:
         if body.particle_count == 0:
             raise ValueError(f"body {body.name!r} has no particles (its initial 'position' must be (n, d), n >= 1)")
     first = bodies[0].material
-    for body in bodies[1:]:
-        if set(body.material.internal_fields) != set(first.internal_fields):
-            differ = sorted(set(body.material.internal_fields) ^ set(first.internal_fields))
-            raise ValueError(f"body {body.name!r} is of {body.material.name}, body {bodies[0].name!r} of {first.name}: "
-                             f"the materials of one simulation carry the same internal fields (they differ in "
-                             f"{differ})")
     if all(body.material == first for body in bodies):
         material = first
     else:
         material = BodyMaterials(materials=tuple(body.material for body in bodies))
-    fields = set(bodies[0].initial)
-    for body in bodies[1:]:
-        if set(body.initial) != fields:
-            differ = sorted(set(body.initial) ^ fields)
-            raise ValueError(f"body {body.name!r} sets the fields {sorted(body.initial)}, body {bodies[0].name!r} "
-                             f"{sorted(fields)}: every body sets the same ones (they differ in {differ})")
+    internal = set().union(*(body.material.internal_fields for body in bodies))
+    shared = set(bodies[0].initial) - internal
+    for body in bodies:
+        own = set(body.material.internal_fields)
+        if set(body.initial) - internal != shared:
+            differ = sorted((set(body.initial) - internal) ^ shared)
+            raise ValueError(f"body {body.name!r} sets the fields {sorted(set(body.initial) - internal)}, body "
+                             f"{bodies[0].name!r} {sorted(shared)} (besides their materials' internal fields): every "
+                             f"body sets the same ones (they differ in {differ})")
+        missing, foreign = sorted(own - set(body.initial)), sorted((set(body.initial) & internal) - own)
+        if missing:
+            raise ValueError(f"body {body.name!r} does not set {missing}, internal fields of its material "
+                             f"{body.material.name} (their initial values are its internal_fields)")
+        if foreign:
+            raise ValueError(f"body {body.name!r} sets {foreign}, which its material {body.material.name} does not "
+                             f"carry (they are another body's material's internal fields); remove them")
+    fields = shared | internal
     if "body" in fields:
         raise ValueError("a body's initial fields do not set 'body': it is the index of the body, set for each")
     dim = np.asarray(bodies[0].initial["position"]).shape[1]
     initial = {}
     for name in sorted(fields):
         if name not in FIELD_KINDS:
-            raise ValueError(f"body {bodies[0].name!r} sets {name!r}, which is not a registered field "
-                             f"(meshfree.particles.register_field)")
+            raise ValueError(f"{name!r} is not a registered field (meshfree.particles.register_field)")
         parts = []
         for body in bodies:
             shape = field_shape(name, body.particle_count, dim)
+            if name not in body.initial:  # another material's internal field: zero here (module docstring)
+                parts.append(np.zeros(shape))
+                continue
             try:
                 parts.append(np.broadcast_to(np.asarray(body.initial[name], dtype=float), shape))
             except ValueError:
@@ -150,7 +163,13 @@ class BodyMaterials(Material):
 
     @property
     def internal_fields(self):
-        return dict(self.materials[0].internal_fields)
+        """Every body's material's internal fields (the first one's initial value where two
+        carry a field)."""
+        fields = {}
+        for material in self.materials:
+            for name, value in material.internal_fields.items():
+                fields.setdefault(name, value)
+        return fields
 
     def _parts(self, state):
         ranges = body_ranges(state.body)

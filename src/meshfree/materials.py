@@ -28,7 +28,7 @@ from .particles import ParticleState
 from .specialise import defined_by, kernel_of, specialised
 from .strength import FlowStress, JohnsonCookFlowStress, LinearHardeningFlowStress, flow_stress_johnson_cook
 
-__all__ = ["Material", "Kinematics", "IdealGas", "J2Plasticity", "JohnsonCook", "VonMisesLinearHardening", "Solid",
+__all__ = ["Material", "Kinematics", "IdealGas", "LagrangianGas", "J2Plasticity", "JohnsonCook", "VonMisesLinearHardening", "Solid",
            "flow_stress_johnson_cook", "scratch_array", "compiled_loops", "slow_components"]
 
 _STRENGTH_TEMPLATE = "meshfree._strength_loops"
@@ -187,6 +187,95 @@ class IdealGas(Material):
         energy = _energy(state, self.eos)
         state.pressure[...] = self.eos.pressure(state.density, energy)
         state.sound_speed[...] = self.eos.sound_speed(state.density, energy)
+
+
+@frozen(kw_only=True)
+class LagrangianGas(Material):
+    """An inviscid gas for a formulation that leaves the energy balance to its material (the
+    variational solid, `meshfree.formulations.VariationalSolid`, which advances positions and
+    velocities only): a gas body beside solid bodies, or alone. It carries no deviatoric stress
+    (the formulation takes none where the state has none) and advances its own specific energy
+    by the energy balance of an inviscid gas (Batra & Zhang 2008, eq. 4.3 without the
+    viscous term),
+
+        e_n+1 = e_n - (P_n + P_n+1) / 2  dv,    dv = (1 - det(I - dt L)) / rho_n+1,
+
+    the trapezoidal rule in the pressure (the internal forces of the central-difference scheme
+    act with the stress of both ends of a step, `J2Plasticity`, step 4) over the change of the
+    specific volume. The variational solid's velocity gradient is L = Fdot F_n+1^-1 with
+    F_n+1 = F_n + dt Fdot, so F_n = (I - dt L) F_n+1 and the density it gives, rho_0 / det F,
+    changes the specific volume by exactly this dv (to first order in dt, div U dt / rho_n+1).
+    Then the pressure's work on the gas is the work of the step's internal forces on it, the
+    mean of its two ends' stresses over the change of volume. ``P_n+1`` depends on
+    ``e_n+1`` through the EOS, so the update is solved by fixed-point iteration
+    (`meshfree._strength_loops.gas_energy_loop`; for the ideal gas its exact solution is
+    ``e_n+1 = (e_n - P_n dv / 2) / (1 + (gamma - 1) rho_n+1 dv / 2)``). On a uniform compression
+    it follows the isentrope e ~ rho^(gamma - 1) of the densities it is given to second order
+    (measured, tests/test_materials.py). The formulation's viscous and hourglass heat goes into
+    ``specific_energy`` (`deposit_heat`). ``div U`` and ``rho`` are those of the formulation's
+    kinematics at the step's end.
+
+    The heat raises the pressure, so it stays in ``e``, but the energy account counts it in
+    the line of the component that released it (``hourglass_heat``, ``viscous_heat``, an
+    anvil's friction heat); ``deposited_heat`` keeps what ``e`` holds of it, and the
+    material's ``internal`` term is the rest, ``sum m (e - deposited_heat)``, so that no heat
+    is counted twice.
+
+    Under a formulation that advances ``specific_energy`` itself (`TotalLagrangian`) the
+    energy would be advanced twice; a `Simulation` refuses that (a field evolved by two
+    components). There `IdealGas` is the gas."""
+
+    eos: EOS = field(factory=lambda: IdealGasEOS(gamma=5.0 / 3.0), validator=validators.instance_of(EOS))
+
+    @property
+    def reads(self):
+        return frozenset({"density", "specific_energy", "pressure", *self.eos.reads})
+
+    @property
+    def evolves(self):
+        return frozenset({"specific_energy", "deposited_heat"})
+
+    @property
+    def internal_fields(self) -> dict[str, float]:
+        return {"specific_energy": 0.0, "deposited_heat": 0.0}
+
+    def deposit_heat(self, state, specific_heat):
+        state.specific_energy[...] += specific_heat
+        state.deposited_heat[...] += specific_heat
+
+    def energy_terms(self, state):
+        return {"internal": float(np.dot(state.mass, state.specific_energy) - np.dot(state.mass, state.deposited_heat))}
+
+    def initialise(self, state):
+        energy = _energy(state, self.eos)
+        state.pressure[...] = self.eos.pressure(state.density, energy)
+        state.sound_speed[...] = self.eos.sound_speed(state.density, energy)
+
+    def update(self, state, kinematics, dt):
+        if kinematics is None or dt == 0.0:
+            self.initialise(state)
+            return
+        loops = compiled_loops(self)
+        if loops is not None:
+            loops.gas_energy_loop(state.density, kinematics.full_velocity_gradient, float(dt), state.specific_energy,
+                                  self.eos.kernel_parameters, state.pressure, state.sound_speed)
+            return
+        # Without a kernel: the same fixed point on numpy arrays (its work arrays kept in the
+        # kinematics' scratch).
+        shape = state.density.shape
+        start_energy, start_pressure, work = (scratch_array(kinematics, f"lagrangian_gas_{name}", shape)
+                                              for name in ("energy", "pressure", "work"))
+        start_energy[...] = state.specific_energy
+        start_pressure[...] = state.pressure
+        work[...] = (1.0 - np.linalg.det(np.eye(3) - dt * np.asarray(kinematics.full_velocity_gradient))) / state.density
+        for _ in range(20):
+            state.specific_energy[...] = start_energy - 0.5 * (start_pressure + state.pressure) * work
+            end_pressure = self.eos.pressure(state.density, state.specific_energy)
+            converged = np.all(np.abs(end_pressure - state.pressure) <= 1e-15 * np.abs(end_pressure))
+            state.pressure[...] = end_pressure
+            if converged:
+                break
+        state.sound_speed[...] = self.eos.sound_speed(state.density, state.specific_energy)
 
 
 #: The specific energy a solid does not carry (`eos_state_loop` gives its kernel 0).

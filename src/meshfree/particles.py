@@ -47,6 +47,7 @@ FIELD_KINDS: dict[str, str | int] = {
     "contact_stiffness": "scalar",  # penalty spring of a contact [N/m]
     "hourglass_heat": "scalar",  # heat deposited by the hourglass viscosity, per unit mass [J/kg]
     "viscous_heat": "scalar",  # heat deposited by the bulk viscosity, per unit mass [J/kg]
+    "deposited_heat": "scalar",  # heat a material keeps in its specific energy (LagrangianGas) [J/kg]
     "damage": "scalar",  # damage of a material with a failure criterion, failed at 1 [-]
     "failure_energy": "scalar",  # energy released by the particle's failure, per unit mass [J/kg]
     "contact_radius": "scalar",  # radius of a particle's sphere in a contact between bodies [m]

@@ -185,6 +185,12 @@ class Simulation:
                 f"{' and '.join(readers[name])} read(s) {name!r}, which no component computes "
                 f"and the initial state does not set"
             )
+        twice = sorted(set(self.material.evolves) & set(self.formulation.evolves))
+        for name in twice:
+            hint = f" (for a gas under {self.formulation.name}: ideal_gas)" if name == "specific_energy" else ""
+            problems.append(f"{self.material.name} (material) and {self.formulation.name} (formulation) both advance "
+                            f"{name!r} in time: it would be advanced twice a step; use a material that leaves it to "
+                            f"the formulation{hint}")
         problems += self.formulation.hook_problems(self.boundaries)
         problems += self.formulation.check(material=self.material, boundaries=self.boundaries,
                                            smoother=self.smoother, geometry=self.geometry)

@@ -130,6 +130,8 @@ def _stretch_threshold(instance, attribute, value):
 
 
 def _optional_float(value):
+    if value is False:  # a scene file's way to write None
+        return None
     if value is None or isinstance(value, bool):
         return value
     try:
@@ -148,8 +150,9 @@ class VariationalSolid(Formulation):
     bulk_viscosity : the volumetric viscous pressure (None: off).
     reference_update : the principal stretch of F since the reference, as a ratio in (0, 1)
         (a stretch s > 1 counts as 1 / s), beyond which the current configuration becomes the
-        reference; None: never (the reference is then updated only where a mirrored anvil's
-        contact changes). Default 0.8 (docs/taylor.md, "Reference updates").
+        reference; None (or False, as a scene file writes it): never (the reference is then
+        updated only where a mirrored anvil's contact changes). Default 0.8 (docs/taylor.md,
+        "Reference updates"); a gas body is not updated (docs/gas-piston.md).
     """
 
     hourglass: HourglassViscosity | None = field(
@@ -162,8 +165,7 @@ class VariationalSolid(Formulation):
 
     @property
     def reads(self) -> frozenset[str]:
-        return frozenset({"position", "velocity", "mass", "density", "smoothing_length", "pressure",
-                          "deviatoric_stress", "sound_speed"})
+        return frozenset({"position", "velocity", "mass", "density", "smoothing_length", "pressure", "sound_speed"})
 
     @property
     def writes(self) -> frozenset[str]:
@@ -175,9 +177,10 @@ class VariationalSolid(Formulation):
 
     #: Fields this formulation sets itself at time 0 (no initial value needed).
     provides = frozenset({"hourglass_heat", "viscous_heat"})
-    #: Used where the initial state gives it: the body of each particle, whose reference
-    #: pairs join particles of one body only (`meshfree.bodies`).
-    accepts = frozenset({"body"})
+    #: Used where the state carries them: the body of each particle, whose reference pairs
+    #: join particles of one body only (`meshfree.bodies`), and the deviatoric stress (a gas
+    #: has none, and its stress is the pressure alone: `meshfree.materials.LagrangianGas`).
+    accepts = frozenset({"body", "deviatoric_stress"})
     #: `SolidWorkspace` calls these; not ``adjust_stress``: the force is the transpose of the
     #: stress power, whose surfaces are traction free with no condition (module docstring).
     calls_hooks = frozenset({"initialise", "constrain_velocity", "add_acceleration", "after_step", "energy_terms",
@@ -213,6 +216,10 @@ class VariationalSolid(Formulation):
         for boundary in anvils:
             if geometry.radial_axis is not None and boundary.axis == geometry.radial_axis:
                 problems.append(f"{boundary!r}: an anvil normal to the radial axis of {geometry.name} geometry")
+        if "specific_energy" in material.reads and "specific_energy" not in material.evolves:
+            problems.append(f"{material.name} (material) reads 'specific_energy', which {self.name} does not advance "
+                            f"(it leaves the energy balance to the material): the energy would stay at its initial "
+                            f"value; use a material that advances it (lagrangian_gas for a gas)")
         return problems
 
     def workspace(self, state, *, geometry, basis, material, boundaries, smoother) -> "SolidWorkspace":
@@ -328,6 +335,8 @@ class SolidWorkspace(Workspace):
     kinematics: Kinematics | None = None
     #: The loops of a step, specialised for the geometry (`solid_loops`).
     loops: object = None
+    #: The zero deviatoric stress of a state that carries none (`_deviatoric_stress`).
+    no_deviatoric_stress: np.ndarray | None = None
     #: The body index of each particle (`meshfree.bodies`), or None for one body: the pairs
     #: join particles of one body only.
     body: np.ndarray | None = None
@@ -452,6 +461,15 @@ class SolidWorkspace(Workspace):
         `meshfree.formulations._solid_loops` says why)."""
         return self.on_axis.view(np.uint8)
 
+    def _deviatoric_stress(self, state) -> np.ndarray:
+        """The state's deviatoric stress, or where it carries none (a gas) zeros: one (3, 3)
+        block seen by every particle (a view of stride 0, no array of the particle count)."""
+        if "deviatoric_stress" in state:
+            return state.deviatoric_stress
+        if self.no_deviatoric_stress is None or self.no_deviatoric_stress.shape[0] != state.particle_count:
+            self.no_deviatoric_stress = np.broadcast_to(np.zeros((1, 3, 3)), (state.particle_count, 3, 3))
+        return self.no_deviatoric_stress
+
     def _kinematics(self, state, dt) -> None:
         self.folded_count, self.least_stretch = self.loops.kinematics(
             state.velocity, state.position, dt, self.row_bounds, self.neighbour, self.pair_weights, self.part_sign,
@@ -483,7 +501,7 @@ class SolidWorkspace(Workspace):
         the boundaries' forces."""
         hourglass = self.formulation.hourglass is not None
         self.loops.weighted_stress(
-            state.deviatoric_stress, state.pressure, self.viscous_pressure, self.inverse_deformation,
+            self._deviatoric_stress(state), state.pressure, self.viscous_pressure, self.inverse_deformation,
             self.hoop_stretch, self.volume_ratio, self.reference_volume, self.reference_position,
             self._on_axis_bytes(), self.hourglass_moment, self.hourglass_scale, hourglass, self.deformation_rate,
             state.velocity, self.row_bounds, self.owner_record, self.hoop_force,
