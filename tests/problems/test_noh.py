@@ -158,3 +158,40 @@ def test_a_sweep_case_whose_warm_up_fails_writes_nothing_where_it_runs(tmp_path,
     result = noh.case({"particles": 800, "jitter": 0.2, "seed": 2})
     assert result["time"] == pytest.approx(0.6, rel=1e-12)
     assert list(work.iterdir()) == []
+
+
+# ---------------------------------------------------------------------- planar, on a LagrangianGas
+def test_the_planar_noh_problem_on_a_lagrangian_gas_meets_the_exact_shock():
+    """The reduced variant of the convergence test below: 200 particles. The density's L1 error
+    below 0.2 (measured 0.168), the plateau within 1 % of 4 (-0.51 %), the shock within 3 % of
+    t/3 (+2.4 %) and the energy account within 1 % (+0.60 %). A gas whose energy were not
+    advanced, or advanced at the wrong pressure, would have no plateau of 4 at the jump's
+    energy: the exact density follows from the jump conditions alone, not from the code."""
+    from meshfree.problems.noh.planar import run_planar
+
+    result = run_planar(200)
+    assert result["density_l1"] < 0.2
+    assert abs(result["plateau_mean"] / 4.0 - 1.0) < 0.01
+    assert abs(result["shock_position"] / result["exact_shock_position"] - 1.0) < 0.03
+    assert abs(result["energy_error"]) < 0.01
+
+
+@pytest.mark.validation
+def test_the_planar_noh_problem_converges_at_first_order():
+    """100, 200, 400 and 800 particles: the density's L1 error falls at an observed order of
+    0.7-1.1 between each two (measured 0.86, 0.91, 0.84: a shock is captured at first order),
+    and at 800 the plateau is within 0.5 % of 4 (-0.34 %) and the shock within 1.5 % of t/3
+    (+0.9 %). What it cannot detect: the particles nearest the wall change order (the first
+    shocked, in the wall's heating error; the plateau's window starts at X = 0.05), which
+    nothing here asserts against."""
+    import math
+
+    from meshfree.problems.noh.planar import run_planar
+
+    results = [run_planar(particles) for particles in (100, 200, 400, 800)]
+    for coarse, fine in zip(results, results[1:]):
+        order = math.log(coarse["density_l1"] / fine["density_l1"]) / math.log(fine["particles"] / coarse["particles"])
+        assert 0.7 < order < 1.1, order
+    finest = results[-1]
+    assert abs(finest["plateau_mean"] / 4.0 - 1.0) < 0.005
+    assert abs(finest["shock_position"] / finest["exact_shock_position"] - 1.0) < 0.015

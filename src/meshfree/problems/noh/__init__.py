@@ -3,6 +3,8 @@
 - `scene`: the gas, its components and `build`.
 - `analysis`: the exact solution, the shock radius, the L1 errors and `analyse`.
 - `report`: the text report, the profile file and the figure.
+- `planar`: the planar Noh problem on the variational solid, a `LagrangianGas` body
+  (`run_planar`; imported from its module, not here).
 """
 
 from __future__ import annotations
