@@ -18,10 +18,17 @@ CASES = {
     "test7": 20e-6,
     # Test 7 in 3-D (a quarter rod on two planes of symmetry and the anvil), 6 radial, to 10 us.
     "test7_3d": 10e-6,
+    # The planar Noh problem on a LagrangianGas (its own energy balance), 400 particles, to
+    # t = 0.3: 1 900 steps.
+    "noh_planar": 0.3,
 }
 
 
 def build(case: str):
+    if case == "noh_planar":
+        from meshfree.problems.noh.planar import build_planar
+
+        return build_planar(400)
     if case == "test7":
         from meshfree.problems import taylor
 

@@ -19,7 +19,7 @@ import time as clock
 
 import numpy as np
 
-__all__ = ["exact_density", "run_planar", "GAMMA", "SMOOTHING_RATIO"]
+__all__ = ["exact_density", "build_planar", "run_planar", "GAMMA", "SMOOTHING_RATIO"]
 
 GAMMA = 5.0 / 3.0
 SMOOTHING_RATIO = 1.6
@@ -33,6 +33,25 @@ def exact_density(position, time: float) -> np.ndarray:
     return np.where(position < time / 3.0, (GAMMA + 1.0) / (GAMMA - 1.0), 1.0)
 
 
+def build_planar(particles: int):
+    """The planar Noh problem's `meshfree.Simulation` with ``particles`` cells on [0, 1]
+    (module docstring)."""
+    import meshfree as mf
+    from meshfree.formulations import VariationalSolid
+
+    if not (isinstance(particles, int) and particles >= 20):
+        raise ValueError(f"the planar Noh problem takes an integer of at least 20 particles, got {particles!r}")
+    spacing = 1.0 / particles
+    position = ((np.arange(particles) + 0.5) * spacing)[:, None]
+    initial = {"position": position, "velocity": np.full((particles, 1), -1.0), "mass": np.full(particles, spacing),
+               "density": 1.0, "smoothing_length": SMOOTHING_RATIO * spacing, "specific_energy": 0.0,
+               "deposited_heat": 0.0}
+    return mf.Simulation(
+        initial=initial, material=mf.materials.LagrangianGas(eos=mf.eos.IdealGasEOS(gamma=GAMMA)),
+        geometry=mf.geometry.Planar(dimension=1), basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+        formulation=VariationalSolid(reference_update=None), boundaries=[mf.boundaries.SymmetryPlane(axis=0)])
+
+
 def run_planar(particles: int, end_time: float = 0.6) -> dict:
     """Run the planar Noh problem with ``particles`` cells on [0, 1] to ``end_time`` and
     measure it: the L1 error of the density (weighted by the particles' volumes, over the
@@ -40,20 +59,7 @@ def run_planar(particles: int, end_time: float = 0.6) -> dict:
     heating error), the shock position (where the density crosses 2.5, the mean of the two
     sides, interpolated between particles), the energy account's error, and whether the
     particles are still in order and inside the wall."""
-    import meshfree as mf
-    from meshfree.formulations import VariationalSolid
-
-    if not (isinstance(particles, int) and particles >= 20):
-        raise ValueError(f"run_planar: particles must be an integer of at least 20, got {particles!r}")
-    spacing = 1.0 / particles
-    position = ((np.arange(particles) + 0.5) * spacing)[:, None]
-    initial = {"position": position, "velocity": np.full((particles, 1), -1.0), "mass": np.full(particles, spacing),
-               "density": 1.0, "smoothing_length": SMOOTHING_RATIO * spacing, "specific_energy": 0.0,
-               "deposited_heat": 0.0}
-    simulation = mf.Simulation(
-        initial=initial, material=mf.materials.LagrangianGas(eos=mf.eos.IdealGasEOS(gamma=GAMMA)),
-        geometry=mf.geometry.Planar(dimension=1), basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
-        formulation=VariationalSolid(reference_update=None), boundaries=[mf.boundaries.SymmetryPlane(axis=0)])
+    simulation = build_planar(particles)
     start = clock.perf_counter()
     simulation.run(end_time, progress=False)
     wall = clock.perf_counter() - start
