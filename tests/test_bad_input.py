@@ -200,7 +200,7 @@ def _api_cases():
     from meshfree.eos import IdealGasEOS, LinearBulk
     from meshfree.geometry import Planar
     from meshfree.kernels import RevisedGaussian
-    from meshfree.materials import IdealGas, JohnsonCook
+    from meshfree.materials import IdealGas, JohnsonCook, LagrangianGas
     from meshfree.particles import ParticleState, register_field
     from meshfree.problems import noh, taylor
     from meshfree.simulation import ConfigurationError, Simulation
@@ -261,6 +261,9 @@ def _api_cases():
          "BalanceLaws.energy must be True or False, got 'yes'"),
         ("api-checkpoint-memory", lambda: checkpoints.write(".", fields={}, time=0.0, step=0, memory={"f": print},
                                                             scene={}), TypeError, "memory.f is a builtin_function"),
+        ("api-gas-of-density-alone", lambda: LagrangianGas(eos=LinearBulk(bulk_modulus=2e9, reference_density=1e3)),
+         ValueError, "LagrangianGas advances the specific energy that its EOS's pressure depends on; LinearBulk reads "
+         "['density']"),
     ]
 
 

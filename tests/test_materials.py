@@ -507,3 +507,10 @@ def test_a_lagrangian_gas_counts_the_heat_it_is_given_once():
     gas.deposit_heat(state, np.array([10.0, 20.0, 30.0]))
     assert gas.energy_terms(state)["internal"] == pytest.approx(before, rel=1e-14)
     np.testing.assert_allclose(state.specific_energy, [2e5 + 10.0, 2e5 + 20.0, 2e5 + 30.0], rtol=1e-15)
+
+
+def test_a_lagrangian_gas_refuses_an_eos_of_density_alone():
+    """Its pressure would not depend on the energy it advances, and the EOS's stored energy
+    would go uncounted: refused, naming the EOS and what it reads."""
+    with pytest.raises(ValueError, match="LinearBulk reads \\['density'\\]"):
+        mf.materials.LagrangianGas(eos=mf.eos.LinearBulk(bulk_modulus=2e9, reference_density=1000.0))

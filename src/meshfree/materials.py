@@ -189,6 +189,13 @@ class IdealGas(Material):
         state.sound_speed[...] = self.eos.sound_speed(state.density, energy)
 
 
+def _energy_dependent_eos(instance, attribute, value):
+    if "specific_energy" not in value.reads:
+        raise ValueError(f"LagrangianGas advances the specific energy that its EOS's pressure depends on; "
+                         f"{type(value).__name__} reads {sorted(value.reads)} (its energy of compression would not be "
+                         f"counted): give an EOS of density and specific energy, e.g. ideal_gas_eos")
+
+
 @frozen(kw_only=True)
 class LagrangianGas(Material):
     """An inviscid gas for a formulation that leaves the energy balance to its material (the
@@ -225,7 +232,8 @@ class LagrangianGas(Material):
     energy would be advanced twice; a `Simulation` refuses that (a field evolved by two
     components). There `IdealGas` is the gas."""
 
-    eos: EOS = field(factory=lambda: IdealGasEOS(gamma=5.0 / 3.0), validator=validators.instance_of(EOS))
+    eos: EOS = field(factory=lambda: IdealGasEOS(gamma=5.0 / 3.0),
+                     validator=[validators.instance_of(EOS), _energy_dependent_eos])
 
     @property
     def reads(self):
