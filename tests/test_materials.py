@@ -458,12 +458,12 @@ def test_a_composed_solid_is_the_built_in_material_to_the_bit():
 
 
 # ---------------------------------------------------------------------- LagrangianGas
-def _compressed_gas(gamma, rate, steps, duration=0.01):
+def _compressed_gas(gamma, rate, steps, duration=0.01, eos=None):
     """A LagrangianGas particle compressed or expanded uniformly over ``duration`` in ``steps``
     updates, as the variational solid moves it: L = diag(rate, 0, 0), and the density of
     F_n+1 = F_n / (1 - dt rate). Its specific energy at the end, and the isentrope's e_0
     (rho / rho_0)^(gamma - 1) at its density."""
-    gas = mf.materials.LagrangianGas(eos=mf.eos.IdealGasEOS(gamma=gamma))
+    gas = mf.materials.LagrangianGas(eos=eos or mf.eos.IdealGasEOS(gamma=gamma))
     state = ParticleState.allocate({"density", "specific_energy", "pressure", "sound_speed", "deposited_heat", "mass"},
                                    particle_count=1, dim=1)
     state.density[:], state.specific_energy[:], state.mass[:] = 1.2, 2e5, 1.0
@@ -514,3 +514,21 @@ def test_a_lagrangian_gas_refuses_an_eos_of_density_alone():
     would go uncounted: refused, naming the EOS and what it reads."""
     with pytest.raises(ValueError, match="LinearBulk reads \\['density'\\]"):
         mf.materials.LagrangianGas(eos=mf.eos.LinearBulk(bulk_modulus=2e9, reference_density=1000.0))
+
+
+def test_a_lagrangian_gas_without_a_compiled_eos_takes_the_same_update():
+    """An EOS whose numpy pressure overrides its kernel's class has no kernel
+    (`meshfree.specialise.kernel_of`): the update runs on numpy, and gives the compiled one's
+    energy to round-off (two paths of one update; a difference in either fails)."""
+
+    class NumpyIdealGas(mf.eos.IdealGasEOS):
+        def pressure(self, density, specific_energy):
+            return (self.gamma - 1.0) * density * specific_energy
+
+    from meshfree.materials import compiled_loops
+
+    slow = mf.materials.LagrangianGas(eos=NumpyIdealGas(gamma=1.4))
+    assert compiled_loops(slow) is None
+    compiled, _ = _compressed_gas(1.4, -50.0, 40)
+    on_numpy, _ = _compressed_gas(1.4, -50.0, 40, eos=NumpyIdealGas(gamma=1.4))
+    assert on_numpy == pytest.approx(compiled, rel=1e-13)

@@ -47,11 +47,11 @@ def gas_state_loop(density, specific_energy, eos_parameters, pressure, sound_spe
 
 @numba.njit(cache=CACHE, parallel=True)
 def gas_energy_loop(density, velocity_gradient, dt, specific_energy, eos_parameters, pressure, sound_speed):
-    """The energy balance de = -P dv over the step, dv the change of the specific volume (from
-    the physical velocity gradient L, (n, 3, 3)) and P the mean of the step's two ends (the trapezoidal rule, `meshfree.materials.LagrangianGas`),
-    solved per particle by fixed-point iteration on the end pressure (a contraction of factor
-    about (gamma - 1) div U dt / 2), then P and the sound speed at the step's end. ``pressure``
-    holds the start's on entry."""
+    """The energy balance de = -P dv over the step (`meshfree.materials.LagrangianGas`): dv
+    the change of the specific volume, from the physical velocity gradient L (n, 3, 3), and P
+    the mean of the step's two ends (the trapezoidal rule), solved per particle by fixed-point
+    iteration on the end pressure (a contraction of factor about (gamma - 1) div U dt / 2);
+    then P and the sound speed at the step's end. ``pressure`` holds the start's on entry."""
     for p in numba.prange(density.size):
         rho = density[p]
         start_energy = specific_energy[p]
@@ -67,12 +67,12 @@ def gas_energy_loop(density, velocity_gradient, dt, specific_energy, eos_paramet
         g = -dt * velocity_gradient[p, 2, 0]
         h = -dt * velocity_gradient[p, 2, 1]
         k = 1.0 - dt * velocity_gradient[p, 2, 2]
-        work = (1.0 - (a * (e * k - f * h) - b * (d * k - f * g) + c * (d * h - e * g))) / rho
+        volume_change = (1.0 - (a * (e * k - f * h) - b * (d * k - f * g) + c * (d * h - e * g))) / rho
         end_pressure = start_pressure
         energy = start_energy
         speed = 0.0
         for _ in range(GAS_ENERGY_ITERATIONS):
-            energy = start_energy - 0.5 * (start_pressure + end_pressure) * work
+            energy = start_energy - 0.5 * (start_pressure + end_pressure) * volume_change
             value, _, speed = eos_state(rho, energy, eos_parameters)  # noqa: F821
             converged = abs(value - end_pressure) <= 1e-15 * abs(value)
             end_pressure = value

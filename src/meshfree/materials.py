@@ -28,8 +28,8 @@ from .particles import ParticleState
 from .specialise import defined_by, kernel_of, specialised
 from .strength import FlowStress, JohnsonCookFlowStress, LinearHardeningFlowStress, flow_stress_johnson_cook
 
-__all__ = ["Material", "Kinematics", "IdealGas", "LagrangianGas", "J2Plasticity", "JohnsonCook", "VonMisesLinearHardening", "Solid",
-           "flow_stress_johnson_cook", "scratch_array", "compiled_loops", "slow_components"]
+__all__ = ["Material", "Kinematics", "IdealGas", "LagrangianGas", "J2Plasticity", "JohnsonCook", "VonMisesLinearHardening",
+           "Solid", "flow_stress_johnson_cook", "scratch_array", "compiled_loops", "slow_components"]
 
 _STRENGTH_TEMPLATE = "meshfree._strength_loops"
 
@@ -189,6 +189,10 @@ class IdealGas(Material):
         state.sound_speed[...] = self.eos.sound_speed(state.density, energy)
 
 
+#: The fixed point's iterations at most (`meshfree._strength_loops.GAS_ENERGY_ITERATIONS`).
+_GAS_ENERGY_ITERATIONS = 20
+
+
 def _energy_dependent_eos(instance, attribute, value):
     if "specific_energy" not in value.reads:
         raise ValueError(f"LagrangianGas advances the specific energy that its EOS's pressure depends on; "
@@ -219,7 +223,7 @@ class LagrangianGas(Material):
     ``e_n+1 = (e_n - P_n dv / 2) / (1 + (gamma - 1) rho_n+1 dv / 2)``). On a uniform compression
     it follows the isentrope e ~ rho^(gamma - 1) of the densities it is given to second order
     (measured, tests/test_materials.py). The formulation's viscous and hourglass heat goes into
-    ``specific_energy`` (`deposit_heat`). ``div U`` and ``rho`` are those of the formulation's
+    ``specific_energy`` (`deposit_heat`). ``L`` and ``rho`` are those of the formulation's
     kinematics at the step's end.
 
     The heat raises the pressure, so it stays in ``e``, but the energy account counts it in
@@ -271,13 +275,14 @@ class LagrangianGas(Material):
         # Without a kernel: the same fixed point on numpy arrays (its work arrays kept in the
         # kinematics' scratch).
         shape = state.density.shape
-        start_energy, start_pressure, work = (scratch_array(kinematics, f"lagrangian_gas_{name}", shape)
-                                              for name in ("energy", "pressure", "work"))
+        start_energy, start_pressure, volume_change = (scratch_array(kinematics, f"lagrangian_gas_{name}", shape)
+                                                       for name in ("energy", "pressure", "volume_change"))
         start_energy[...] = state.specific_energy
         start_pressure[...] = state.pressure
-        work[...] = (1.0 - np.linalg.det(np.eye(3) - dt * np.asarray(kinematics.full_velocity_gradient))) / state.density
-        for _ in range(20):
-            state.specific_energy[...] = start_energy - 0.5 * (start_pressure + state.pressure) * work
+        gradient = np.asarray(kinematics.full_velocity_gradient)
+        volume_change[...] = (1.0 - np.linalg.det(np.eye(3) - dt * gradient)) / state.density
+        for _ in range(_GAS_ENERGY_ITERATIONS):
+            state.specific_energy[...] = start_energy - 0.5 * (start_pressure + state.pressure) * volume_change
             end_pressure = self.eos.pressure(state.density, state.specific_energy)
             converged = np.all(np.abs(end_pressure - state.pressure) <= 1e-15 * np.abs(end_pressure))
             state.pressure[...] = end_pressure
