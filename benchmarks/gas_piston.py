@@ -47,7 +47,8 @@ def main() -> None:
             shown = dict(result, spacing=spacing)
     exact = shown["exact"]
     print(f"exact: shock speed {exact['shock_speed']:.2f} m/s, P {exact['pressure'] / 1e3:.2f} kPa, "
-          f"rho {exact['density']:.4f} kg/m^3; shock at {shown['exact_shock_position']:.4f} m")
+          f"rho {exact['density']:.4f} kg/m^3; shock at {shown['exact_shock_position']:.4f} m; the piston slowed "
+          f"from {shown['piston_speed']:.2f} to {shown['final_piston_speed']:.2f} m/s")
     if overrides:
         return
 

@@ -4,7 +4,7 @@ planar 1-D strain, a solid body and a gas body) against the exact piston problem
 
 What these cannot detect: an error the jump conditions share with the scheme (none of the
 scheme's code computes them), a fault that shows only in two or three dimensions or at a
-reference update (the scene updates none), or the piston's own error (its stress is 1e-3 of
+reference update (the scene updates none), or the piston's own error (its stress is 3e-4 of
 its strength; the flyer plate checks a solid's shock)."""
 
 from __future__ import annotations
