@@ -117,6 +117,50 @@ def test_each_body_is_updated_by_its_own_material():
     assert alone[0].plastic_strain.max() > alone[1].plastic_strain.max()
 
 
+
+def test_the_materials_of_a_part_held_in_runs_of_each_body_update_it_as_the_whole():
+    """The part of the body one process of a parallel run holds has each body's particles in
+    several runs (its own, then its halo): `BodyMaterials` hands each run to its body's
+    material, and the update is the whole's, bit for bit. A body index past the materials is
+    refused by name."""
+    from meshfree.materials import Kinematics
+    from meshfree.particles import ParticleState
+
+    soft = mf.materials.JohnsonCook.low_strength_4340_steel(yield_stress=0.3e9)
+    hard = mf.materials.JohnsonCook.low_strength_4340_steel(yield_stress=1.5e9)
+    first = _block([0.0, 0.0], [2e-3, 2e-3], 0.0, material=soft)
+    second = _block([0.0, 3e-3], [2e-3, 5e-3], 0.0, material=hard)
+    both = mf.Simulation(bodies=[Body(name="soft", material=soft, initial=first),
+                                 Body(name="hard", material=hard, initial=second)],
+                         geometry=mf.geometry.Planar(dimension=2), basis=mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian()),
+                         formulation=VariationalSolid(reference_update=None))
+    n = both.state.particle_count
+    rng = np.random.default_rng(3)
+    gradient = np.zeros((n, 3, 3))
+    gradient[:, :2, :2] = rng.normal(0.0, 2e5, (n, 2, 2))
+    divergence = np.trace(gradient, axis1=1, axis2=2).copy()
+
+    def updated(order):
+        state = ParticleState(arrays={name: np.array(values[order]) for name, values in both.state.arrays.items()},
+                              dim=2)
+        kinematics = Kinematics(velocity_gradient=gradient[order][:, :2, :2], full_velocity_gradient=gradient[order],
+                                divergence=divergence[order], on_axis=np.zeros(n, dtype=bool))
+        both.material.update(state, kinematics, 1e-7)
+        return state
+
+    whole = updated(np.arange(n))
+    count = int((both.state.body == 0).sum())
+    order = np.concatenate([np.arange(count, count + 5), np.arange(count), np.arange(count + 5, n)])  # 1, 0, 1
+    runs = updated(order)
+    assert whole.plastic_strain.max() > 0.0
+    for name in ("deviatoric_stress", "pressure", "plastic_strain", "temperature"):
+        assert np.array_equal(runs.arrays[name], whole.arrays[name][order]), name
+    stray = ParticleState(arrays={name: np.array(values) for name, values in whole.arrays.items()}, dim=2)
+    stray.body[:] = 2.0
+    with pytest.raises(ValueError, match="BodyMaterials of 2 bodies .* was given particles of body 2"):
+        both.material.update(stray, Kinematics(velocity_gradient=gradient[:, :2, :2], full_velocity_gradient=gradient,
+                                               divergence=divergence, on_axis=np.zeros(n, dtype=bool)), 2e-8)
+
 def test_a_formulation_that_would_join_bodies_is_refused():
     with pytest.raises(mf.ConfigurationError, match="does not keep bodies apart"):
         _two_blocks(formulation=mf.formulations.UpdatedLagrangian())
@@ -147,6 +191,14 @@ def test_the_hertz_contact_conserves_momentum_exactly(seed, dim):
         assert np.all(np.abs(moment) < 1e-12 * scale * 2e-3)
 
 
+def _bodies_cloud(rng, dim, bodies, per_body, gap):
+    """(body, position, radius, mass): ``bodies`` random clouds of ``per_body`` particles in
+    a 1 mm box each, each shifted by 1 mm + ``gap`` along the first axis from the last."""
+    body = np.repeat(np.arange(bodies), per_body).astype(float)
+    position = rng.uniform(0.0, 1e-3, (body.size, dim))
+    position[:, 0] += body * (1e-3 + gap)
+    return body, position, rng.uniform(0.1e-3, 0.3e-3, body.size), rng.uniform(1e-6, 2e-6, body.size)
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), dim=st.sampled_from([1, 2, 3]), bodies=st.integers(1, 3),
        gap=st.floats(-0.5e-3, 1.5e-3))
@@ -159,12 +211,8 @@ def test_the_contact_searched_near_other_bodies_finds_every_pair_a_whole_search_
     from meshfree.neighbors import find_neighbors
 
     rng = np.random.default_rng(seed)
-    n = 30 * bodies
-    body = np.repeat(np.arange(bodies), 30).astype(float)
-    position = rng.uniform(0.0, 1e-3, (n, dim))
-    position[:, 0] += body * (1e-3 + gap)
-    radius = rng.uniform(0.1e-3, 0.3e-3, n)
-    mass = rng.uniform(1e-6, 2e-6, n)
+    body, position, radius, mass = _bodies_cloud(rng, dim, bodies, 30, gap)
+    n = body.size
     state = mf.particles.ParticleState.allocate({"position", "mass", "density", "body", "contact_radius"},
                                                particle_count=n, dim=dim)
     state.fill({"position": position, "mass": mass, "density": 7830.0, "body": body, "contact_radius": radius})
@@ -179,6 +227,53 @@ def test_the_contact_searched_near_other_bodies_finds_every_pair_a_whole_search_
     assert contact.energy_terms(state)["body contact"] == pytest.approx(energy, rel=1e-12, abs=1e-300)
     assert (np.count_nonzero(expected) > 0) == (energy > 0.0)
 
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), dim=st.sampled_from([1, 2, 3]), bodies=st.integers(2, 3),
+       processes=st.integers(1, 4), gap=st.floats(-0.5e-3, 0.5e-3))
+def test_the_contact_between_bodies_on_parts_gives_the_whole_s_forces_bit_for_bit(seed, dim, bodies, processes, gap):
+    """Clouds of 2-3 bodies, each shifted by ``gap`` from the last (apart, touching or
+    interpenetrating), their particles dealt to 1-4 processes at random (`BodyContact.on_part`,
+    threads as the processes): each process's own particles get the accelerations that the
+    contact on the whole cloud gives them, bit for bit, added to the acceleration they had;
+    the processes' energies add up to the whole's, to round-off. It cannot detect a fault of a
+    real MPI run's communicator (tests/parallel/test_run.py runs the scenes so)."""
+    from .parallel.threads import together
+
+    rng = np.random.default_rng(seed)
+    body, position, radius, mass = _bodies_cloud(rng, dim, bodies, 25, gap)
+    n = body.size
+    before = rng.normal(0.0, 1e3, (n, dim))  # the internal force's part, which the contact adds to
+    fields = {"position", "mass", "density", "body", "contact_radius"}
+
+    def state_of(particles):
+        state = mf.particles.ParticleState.allocate(fields, particle_count=particles.size, dim=dim)
+        state.fill({"position": position[particles], "mass": mass[particles], "density": 7830.0,
+                    "body": body[particles], "contact_radius": radius[particles]})
+        return state
+
+    contact = BodyContact(normal=Hertz(modulus=115e9))
+    whole = state_of(np.arange(n))
+    expected = before.copy()
+    contact.add_acceleration(whole, expected)
+    owner = rng.integers(0, processes, n)
+
+    def part(communicator):
+        particles = np.flatnonzero(owner == communicator.rank)
+        on_part, state = contact.on_part(communicator, particles), state_of(particles)
+        acceleration = before[particles].copy()
+        on_part.add_acceleration(state, acceleration)
+        return particles, acceleration, on_part.energy_terms(state)["body contact"]
+
+    results = together(processes, part)
+    assert not [result for result in results if isinstance(result, Exception)], results
+    got = np.full_like(expected, np.nan)
+    for particles, acceleration, _ in results:
+        got[particles] = acceleration
+    assert np.array_equal(got, expected)
+    energy = contact.energy_terms(whole)["body contact"]
+    assert sum(result[2] for result in results) == pytest.approx(energy, rel=1e-12, abs=1e-300)
+    assert (energy > 0.0) == (not np.array_equal(expected, before))
 
 def test_the_hertz_force_is_the_gradient_of_its_potential():
     """Two particles of different bodies: the force equals minus the derivative of the

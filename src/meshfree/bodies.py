@@ -131,8 +131,9 @@ def _sub_state(state, start, stop) -> ParticleState:
 @frozen(kw_only=True)
 class BodyMaterials(Material):
     """The materials of several bodies, body ``k``'s particles (``body == k``, contiguous, as
-    `combine_bodies` lays them out) handed to ``materials[k]`` (module docstring). ``eos`` is
-    the first body's, for a reader that asks for one; each material applies its own."""
+    `combine_bodies` lays them out, or in several runs, `_parts`) handed to ``materials[k]``
+    (module docstring). ``eos`` is the first body's, for a reader that asks for one; each
+    material applies its own."""
 
     materials: tuple = field(converter=tuple)
     eos: object = field(init=False)
@@ -172,11 +173,17 @@ class BodyMaterials(Material):
         return fields
 
     def _parts(self, state):
-        ranges = body_ranges(state.body)
-        if len(ranges) != len(self.materials) or any(int(state.body[start]) != k for k, (start, _) in enumerate(ranges)):
-            raise ValueError(f"BodyMaterials of {len(self.materials)} bodies needs the bodies one after the other "
-                             f"(body 0, 1, ...); the state has {len(ranges)} runs of body indices")
-        return [(material, start, stop) for material, (start, stop) in zip(self.materials, ranges)]
+        """(material, start, stop) of each run of one body's particles in ``state``: one run a
+        body as `combine_bodies` lays them out; several, or none of a body, in the part of the
+        body that one process of a parallel run holds (its own particles, then its halo). A
+        material's update is made particle by particle, so it is the same made run by run."""
+        ranges = body_ranges(state.body) if state.particle_count else []
+        labels = [int(state.body[start]) for start, _ in ranges]
+        wrong = [label for label in labels if not 0 <= label < len(self.materials)]
+        if wrong:
+            raise ValueError(f"BodyMaterials of {len(self.materials)} bodies (body 0 to {len(self.materials) - 1}) "
+                             f"was given particles of body {wrong[0]}")
+        return [(self.materials[label], start, stop) for label, (start, stop) in zip(labels, ranges)]
 
     def initialise(self, state):
         for material, start, stop in self._parts(state):

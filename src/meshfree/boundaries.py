@@ -16,7 +16,7 @@ from attrs import field, frozen, validators
 from .components import Component, boolean
 from .tangential import Coulomb, TangentialLaw
 
-__all__ = ["BOUNDARY_HOOKS", "Boundary", "MirrorPlane", "SymmetryAxis", "SymmetryPlane", "TractionFree", "RigidAnvil", "PenaltyAnvil", "UniaxialStrain",
+__all__ = ["BOUNDARY_HOOKS", "Boundary", "acts_on_parts", "MirrorPlane", "SymmetryAxis", "SymmetryPlane", "TractionFree", "RigidAnvil", "PenaltyAnvil", "UniaxialStrain",
            "surface_normals"]
 
 
@@ -97,6 +97,22 @@ class Boundary(Component):
         """Why this boundary does not fit ``geometry``, for `Simulation`'s check before the first
         step (default: it fits)."""
         return None
+
+    def on_part(self, communicator, particles) -> "Boundary | None":
+        """This boundary as it acts on the part of the body that one process of a parallel run
+        holds (`meshfree.parallel`): on that process's own particles, whose indices in the
+        whole body are ``particles`` (ascending), the other parts being held by the other
+        processes of ``communicator``; or None where it cannot. Default: itself where it is
+        `particle_local`, else None. A boundary that couples particles (the contact between
+        bodies) overrides it with one that gathers what it reads from the other processes."""
+        return self if self.particle_local else None
+
+
+def acts_on_parts(boundary) -> bool:
+    """Whether ``boundary`` can act on a part of the body (`Boundary.on_part`): it is
+    `particle_local`, or its class gives its own ``on_part``."""
+    return bool(getattr(boundary, "particle_local", False)) or (
+        getattr(type(boundary), "on_part", Boundary.on_part) is not Boundary.on_part)
 
 
 @frozen(kw_only=True)

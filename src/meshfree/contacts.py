@@ -35,7 +35,7 @@ from attrs import field, frozen, validators
 from .boundaries import Boundary
 from .tangential import Coulomb, TangentialLaw
 
-__all__ = ["Plane", "Penalty", "Coulomb", "Contact", "Hertz", "BodyContact"]
+__all__ = ["Plane", "Penalty", "Coulomb", "Contact", "Hertz", "BodyContact", "BodyContactOnPart"]
 
 
 def _unit(value) -> tuple[float, ...]:
@@ -212,18 +212,23 @@ class BodyContact(Boundary):
         """The pairs closer than the largest contact diameter, searched among the particles
         within that reach of another body's bounding box (`_near_other_bodies`: only they can
         touch another body), as rows of every particle, empty for the others."""
-        from .neighbors import NeighborList, find_neighbors
+        from .neighbors import NeighborList
 
-        reach = 2.0 * float(state.contact_radius.max()) * (1.0 + 1e-12)
-        candidates = _near_other_bodies(state.position, state.body, reach)
+        reach = _contact_reach(float(state.contact_radius.max()))
+        candidates = _near_boxes(state.position, state.body, _body_boxes(state.position, state.body), reach)
         offsets = np.zeros(state.particle_count + 1, dtype=np.int64)
         if candidates.size == 0:
             return NeighborList(offsets=offsets, indices=np.empty(0, dtype=np.int64))
-        local = find_neighbors(state.position[candidates], reach)
+        local = _candidate_pairs(state.position[candidates], reach)
         counts = np.zeros(state.particle_count, dtype=np.int64)
         counts[candidates] = local.counts
         np.cumsum(counts, out=offsets[1:])
         return NeighborList(offsets=offsets, indices=candidates[local.indices])
+
+    def on_part(self, communicator, particles):
+        """`BodyContact` on one process's own particles (`BodyContactOnPart`)."""
+        return BodyContactOnPart(normal=self.normal, radius_ratio=self.radius_ratio, communicator=communicator,
+                                 particles=np.asarray(particles, dtype=np.int64))
 
     def add_acceleration(self, state, acceleration):
         pairs = self._pairs(state)
@@ -234,6 +239,104 @@ class BodyContact(Boundary):
         pairs = self._pairs(state)
         return {"body contact": _hertz(state.position, state.body, state.contact_radius, state.mass, pairs.offsets,
                                        pairs.indices, self.normal.modulus, _NO_ACCELERATION)}
+
+
+@frozen(kw_only=True)
+class BodyContactOnPart(BodyContact):
+    """`BodyContact` as it acts on the part of the body one process of a parallel run holds
+    (`Boundary.on_part`): ``state`` is that process's own particles, ``particles`` their
+    indices in the whole body. A contact couples particles that may be held by different
+    processes, so each evaluation gathers, from every process, the particles that can touch
+    another body (`_near_boxes`, on the bodies' bounding boxes reduced over the processes),
+    in the order of the whole body, and searches and sums the pairs on them as one process
+    would on the whole body: the same candidates in the same order, so the same pairs, and
+    each own particle's force summed in the same order, bit for bit. Each process then keeps
+    the forces on its own particles, and the energy of the pairs whose first particle
+    (`_hertz`'s i) is its own, so that the processes' energies add up to the whole's.
+
+    Each evaluation costs two gathers: the bounding boxes, and the candidates' positions, radii,
+    masses and bodies (the particles near the interface, not the bodies)."""
+
+    communicator: object = field(eq=False, repr=False)
+    particles: np.ndarray = field(eq=False, repr=lambda a: f"array(shape={a.shape})")
+
+    def on_part(self, communicator, particles):
+        return BodyContact.on_part(self, communicator, particles)
+
+    def _near_cloud(self, state):
+        """(own, cloud): the whole body's particles that can touch another body, gathered
+        from every process in the whole body's order, as rows of (position, radius, mass,
+        body), and for each of them its index among ``state``'s particles, or -1 where
+        another process owns it. None where there are none."""
+        communicator, dim = self.communicator, state.dim
+        reported = communicator.allgather((float(state.contact_radius.max(initial=0.0)),
+                                           _body_boxes(state.position, state.body)))
+        reach = _contact_reach(max(radius for radius, _ in reported))
+        boxes: dict = {}
+        for _, process_boxes in reported:
+            for label, (lower, upper) in process_boxes.items():
+                if label in boxes:
+                    boxes[label] = (np.minimum(boxes[label][0], lower), np.maximum(boxes[label][1], upper))
+                else:
+                    boxes[label] = (lower, upper)
+        near = _near_boxes(state.position, state.body, boxes, reach)
+        rows = np.column_stack([self.particles[near].astype(np.float64), state.position[near],
+                                state.contact_radius[near], state.mass[near], state.body[near]])
+        cloud = communicator.gather_rows(rows.reshape(-1, dim + 4))
+        if cloud.shape[0] == 0:
+            return None
+        cloud = cloud[np.argsort(cloud[:, 0], kind="stable")]
+        own = np.full(cloud.shape[0], -1, dtype=np.int64)
+        whole_index = cloud[:, 0].astype(np.int64)
+        mine = np.isin(whole_index, self.particles[near])
+        own[mine] = np.searchsorted(self.particles, whole_index[mine])
+        return own, np.ascontiguousarray(cloud[:, 1:]), reach
+
+    def add_acceleration(self, state, acceleration):
+        near = self._near_cloud(state)
+        if near is None:
+            return None
+        own, cloud, reach = near
+        dim, mine = state.dim, own >= 0
+        position = np.ascontiguousarray(cloud[:, :dim])
+        pairs = _candidate_pairs(position, reach)
+        # Each own particle's force starts from its acceleration so far and takes the pairs'
+        # terms in the whole body's order; the other processes' particles' rows are discarded.
+        buffer = np.zeros((cloud.shape[0], acceleration.shape[1]))
+        buffer[mine] = acceleration[own[mine]]
+        _hertz(position, np.ascontiguousarray(cloud[:, dim + 2]), np.ascontiguousarray(cloud[:, dim]),
+               np.ascontiguousarray(cloud[:, dim + 1]), pairs.offsets, pairs.indices, self.normal.modulus, buffer)
+        acceleration[own[mine]] = buffer[mine]
+        return None
+
+    def energy_terms(self, state):
+        near = self._near_cloud(state)
+        if near is None:
+            return {"body contact": 0.0}
+        own, cloud, reach = near
+        dim = state.dim
+        position = np.ascontiguousarray(cloud[:, :dim])
+        pairs = _candidate_pairs(position, reach)
+        counts = np.diff(pairs.offsets)
+        kept = np.repeat(own >= 0, counts)
+        counts[own < 0] = 0
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        return {"body contact": _hertz(position, np.ascontiguousarray(cloud[:, dim + 2]),
+                                       np.ascontiguousarray(cloud[:, dim]), np.ascontiguousarray(cloud[:, dim + 1]),
+                                       offsets, pairs.indices[kept], self.normal.modulus, _NO_ACCELERATION)}
+
+
+def _contact_reach(largest_radius: float) -> float:
+    """The search radius of the contact: the largest contact diameter (and a hair more, so
+    that two spheres exactly touching are a pair)."""
+    return 2.0 * largest_radius * (1.0 + 1e-12)
+
+
+def _candidate_pairs(position, reach):
+    """The neighbour lists, within ``reach``, of the particles that can touch another body."""
+    from .neighbors import find_neighbors
+
+    return find_neighbors(position, reach)
 
 
 @numba.njit(cache=True)
@@ -275,15 +378,28 @@ def _near_other_bodies(position, body, reach) -> np.ndarray:
     every side. A particle within ``reach`` of a particle of another body is one of them, and
     so is its partner, since each lies within ``reach`` of the other's box; the others cannot
     touch another body. O(particles x bodies)."""
-    labels = np.unique(body)
-    near = np.zeros(body.size, dtype=bool)
-    if labels.size < 2:
-        return np.flatnonzero(near)
-    for label in labels:
+    return _near_boxes(position, body, _body_boxes(position, body), reach)
+
+
+def _body_boxes(position, body) -> dict:
+    """{body: (lower, upper)}: the bounding box of each body's particles in ``position``."""
+    boxes = {}
+    for label in np.unique(body):
         own = body == label
-        lower = position[own].min(axis=0) - reach
-        upper = position[own].max(axis=0) + reach
-        near |= ~own & np.all((position >= lower) & (position <= upper), axis=1)
+        boxes[float(label)] = (position[own].min(axis=0), position[own].max(axis=0))
+    return boxes
+
+
+def _near_boxes(position, body, boxes, reach) -> np.ndarray:
+    """The particles (ascending) inside the box of another body than their own (``boxes``,
+    `_body_boxes`: of the whole body, here or reduced over the processes), widened by
+    ``reach`` on every side (`_near_other_bodies`)."""
+    near = np.zeros(body.size, dtype=bool)
+    if len(boxes) < 2:
+        return np.flatnonzero(near)
+    for label, (lower, upper) in sorted(boxes.items()):
+        own = body == label
+        near |= ~own & np.all((position >= lower - reach) & (position <= upper + reach), axis=1)
     return np.flatnonzero(near)
 
 

@@ -13,6 +13,8 @@ from meshfree.boundaries import MirrorPlane
 from meshfree.formulations.reference import part_tables, reference_pairs
 from meshfree.setups import box_lattice
 
+from ..parallel.threads import together
+
 BASIS = mf.basis.MSPH(kernel=mf.kernels.RevisedGaussian())
 PLANAR = mf.geometry.Planar(dimension=2)
 
@@ -114,45 +116,6 @@ def test_the_operator_stiffness_scales_as_one_over_h():
     assert limited["attached"].sum() >= len(points) - 3 * stiffest.sum()
 
 
-class _Threads:
-    """Processes as threads of this one (`meshfree.parallel.communicator`'s ``allgather`` and
-    ``gather_columns``), to build a reference together without MPI."""
-
-    def __init__(self, rank, size, board, barrier):
-        self.rank, self.size, self._board, self._barrier = rank, size, board, barrier
-
-    def allgather(self, value):
-        self._board[self.rank] = value
-        self._barrier.wait()
-        gathered = list(self._board)
-        self._barrier.wait()
-        return gathered
-
-    def gather_columns(self, columns):
-        return np.concatenate(self.allgather(np.array(columns)), axis=-1)
-
-
-def _together(size, build):
-    """``build(communicator)`` on ``size`` threads; every thread's result, or the error raised."""
-    import threading
-
-    board, barrier = [None] * size, threading.Barrier(size, timeout=120)
-    results = [None] * size
-
-    def one(rank):
-        try:
-            results[rank] = build(_Threads(rank, size, board, barrier))
-        except Exception as error:  # (the test compares what each raised)
-            results[rank] = error
-
-    threads = [threading.Thread(target=one, args=(rank,)) for rank in range(size)]
-    for thread in threads:
-        thread.start()
-    for thread in threads:
-        thread.join()
-    return results
-
-
 @pytest.mark.parametrize("size", [1, 2, 3, 5])
 def test_processes_that_share_the_rows_build_one_process_s_structure_bit_for_bit(size):
     """Each process builds one block of rows and the blocks are joined: with an anvil's
@@ -168,7 +131,7 @@ def test_processes_that_share_the_rows_build_one_process_s_structure_bit_for_bit
     planes = [MirrorPlane(axis=0, position=0.0, on_plane=np.concatenate([[False], axis_row, [False]])),
               MirrorPlane(axis=1, position=0.0, on_plane=on_plane, covered=on_plane)]
     alone = reference_pairs(points, volumes, h, PLANAR, BASIS, planes, detach=True)
-    shared = _together(size, lambda c: reference_pairs(points, volumes, h, PLANAR, BASIS, planes, detach=True,
+    shared = together(size, lambda c: reference_pairs(points, volumes, h, PLANAR, BASIS, planes, detach=True,
                                                        communicator=c))
     for pairs in shared:
         assert not isinstance(pairs, Exception), pairs
@@ -176,6 +139,6 @@ def test_processes_that_share_the_rows_build_one_process_s_structure_bit_for_bit
         for name, value in alone.items():
             assert pairs[name].dtype == value.dtype and np.array_equal(pairs[name], value), name
     assert list(np.flatnonzero(~alone["attached"])) == [0, len(points) - 1]
-    raised = _together(size, lambda c: reference_pairs(points, volumes, h, PLANAR, BASIS, planes, communicator=c))
+    raised = together(size, lambda c: reference_pairs(points, volumes, h, PLANAR, BASIS, planes, communicator=c))
     for error in raised:
         assert isinstance(error, IllConditionedMomentMatrix) and list(error.particles) == [0, len(points) - 1]

@@ -21,6 +21,12 @@ CASES = {
     # The planar Noh problem on a LagrangianGas (its own energy balance), 400 particles, to
     # t = 0.3: 1 900 steps.
     "noh_planar": 0.3,
+    # The gas piston (docs/gas-piston.md): two bodies, a steel piston and air, meeting through
+    # the contact between bodies; the scene's 5 mm spacing (341 particles), to 0.3 ms.
+    "gas_piston": 0.3e-3,
+    # The rod-on-rod test in 3-D (two bodies through the contact between bodies, cut at their
+    # interface), 5 particles across each rod, to 30 us.
+    "rod_on_rod": 30e-6,
 }
 
 
@@ -33,11 +39,16 @@ def build(case: str):
         from meshfree.problems import taylor
 
         return taylor.build(radial_particles=6)
+    if case == "gas_piston":
+        from meshfree.scenes import load_scene
+
+        return load_scene(SCENES / "gas_piston_1d.toml").simulation
     from meshfree.problems.taylor.solid import scene_document
     from meshfree.scenes import build_scene
 
-    document = scene_document(SCENES / "taylor_test7_3d.toml", particles=6, end_time=CASES[case])
-    return build_scene(document, name="taylor_test7_3d.toml").simulation
+    name, particles = {"test7_3d": ("taylor_test7_3d.toml", 6), "rod_on_rod": ("rod_on_rod_3d.toml", 5)}[case]
+    document = scene_document(SCENES / name, particles=particles, end_time=CASES[case])
+    return build_scene(document, name=name).simulation
 
 
 def fields(simulation) -> dict[str, np.ndarray]:

@@ -156,7 +156,8 @@ def test_what_cannot_run_over_processes_is_named():
     watched = attrs.evolve(rod, boundaries=(*rod.boundaries, attrs.frozen(Watching)()))
     problems = admission_problems(watched)
     assert problems == [f"boundary {len(rod.boundaries)} (Watching) does not declare particle_local (that it acts "
-                        f"on each particle by its own fields alone), so it cannot act on a part of the body"]
+                        f"on each particle by its own fields alone) nor give its own on_part, so it cannot act on a "
+                        f"part of the body"]
     assert admission_problems(rod) == []
 
 

@@ -80,7 +80,8 @@ def test_two_processes_give_the_answers_of_one_bit_for_bit(serial, case, tmp_pat
     reference, expected = serial[case]
     _assert_same_fields(expected, got)
     assert int(got["processes"]) == 2
-    assert float(got["energy_error"]) == pytest.approx(reference.energy_account()["error"], rel=1e-9)
+    # (the account's sums are added process by process: equal to 1e-12 of the initial energy)
+    assert float(got["energy_error"]) == pytest.approx(reference.energy_account()["error"], rel=1e-9, abs=1e-12)
 
 
 def _run_scene(tmp_path, name, ranks, *options):
@@ -196,3 +197,18 @@ def test_the_3d_rod_on_two_processes_gives_the_answers_of_one_to_its_stop(tmp_pa
     one, two = (json.loads((tmp_path / name / "summary.json").read_text()) for name in ("one", "two"))
     assert (two["steps"], two["stop_reason"], two["energy_error"]) == (one["steps"], one["stop_reason"],
                                                                        one["energy_error"])
+
+
+@needs_mpi
+@pytest.mark.validation
+@pytest.mark.parametrize("case", ["gas_piston", "rod_on_rod"])
+def test_bodies_in_contact_on_three_processes_give_the_answers_of_one(serial, case, tmp_path):
+    """The two cases of two bodies meeting through the contact between bodies on 3 processes
+    (the machine's 2 cores oversubscribed), so that a body is cut between processes and the
+    contact's gathered particles come from more than two of them."""
+    out = tmp_path / "fields.npz"
+    result = _mpi(3, HERE / "cases.py", case, out)
+    assert result.returncode == 0, result.stderr[-3000:]
+    got = dict(np.load(out))
+    _assert_same_fields(serial[case][1], got)
+    assert int(got["processes"]) == 3

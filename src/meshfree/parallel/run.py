@@ -31,6 +31,7 @@ import numba
 import numpy as np
 
 from ..basis import NonFiniteField
+from ..boundaries import acts_on_parts
 from ..formulations.variational import SolidWorkspace
 from ..integrators import CentralDifference
 from ..simulation import (ConfigurationError, SimulationUnstable, _copy_checking_finite, _first_negative,
@@ -54,9 +55,10 @@ def admission_problems(simulation) -> list[str]:
         problems.append(f"the integrator {simulation.integrator.name} is not the central-difference method, after "
                         f"whose kick the halo is exchanged")
     for index, boundary in enumerate(simulation.boundaries):
-        if not getattr(boundary, "particle_local", False):
+        if not acts_on_parts(boundary):
             problems.append(f"boundary {index} ({type(boundary).__name__}) does not declare particle_local (that it "
-                            f"acts on each particle by its own fields alone), so it cannot act on a part of the body")
+                            f"acts on each particle by its own fields alone) nor give its own on_part, so it cannot "
+                            f"act on a part of the body")
     if simulation.workspace.positions_moved_by_boundaries:
         problems.append("a boundary moves positions, so F is summed over positions every step, which the halo's "
                         "outer layer (without rows) cannot do")
@@ -194,7 +196,7 @@ class DistributedRun:
         terms = {"kinetic": simulation.integrator.kinetic_energy(view)}
         terms.update(simulation.material.energy_terms(view))
         terms.update(part.energy_terms(state))
-        for boundary in simulation.boundaries:
+        for boundary in part.boundaries:  # (as they act on this process's part, `Boundary.on_part`)
             for name, value in boundary.energy_terms(view).items():
                 terms[name] = terms.get(name, 0.0) + value
         total_terms: dict[str, float] = {}

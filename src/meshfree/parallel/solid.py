@@ -128,7 +128,9 @@ def local_workspace(whole: SolidWorkspace, halo: Halo, communicator, *, removed_
         else:
             values[name] = value
     values.update(real_count=int(particles.size), removed_energy=dict(removed_energy),
-                  constraint_impulse=np.array(constraint_impulse, dtype=np.float64))
+                  constraint_impulse=np.array(constraint_impulse, dtype=np.float64),
+                  boundaries=tuple(boundary.on_part(communicator, particles[:halo.owned_count])
+                                   for boundary in whole.boundaries))
     rows, pairs = _cut_rows(whole.row_bounds, particles[:halo.full_rows], particles.size)
     neighbour = local[whole.neighbour[pairs]]
     transpose_bounds, transposed = _cut_rows(whole.transpose_bounds, particles[:halo.owned_count], particles.size)
