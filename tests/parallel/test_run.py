@@ -65,6 +65,31 @@ def test_the_driver_on_one_process_gives_the_answers_of_simulation_run(serial):
     assert run.energy_account() == pytest.approx(reference.energy_account(), rel=1e-12)
 
 
+def test_blas_runs_on_one_thread_while_a_part_runs():
+    """As `Simulation.run` does: OpenBLAS's threads, started by a stop criterion's dot product
+    of a part of more than 10 000 particles, spin on the cores after it and stalled the
+    compiled loops of every process on the machine (the rod-on-rod scene on 2 processes: 188
+    s, against 78 s with BLAS on one thread). The run holds BLAS to one thread and gives the
+    setting back. (A machine whose BLAS has one thread already cannot tell.)"""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def blas_threads():
+        return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+    seen = []
+
+    def criterion(body):
+        seen.append(blas_threads())
+        return False
+
+    run = DistributedRun(cases.build("test7"), SingleProcess())
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        assert before and set(before) == {2}
+        run.run(1.0, max_steps=3, progress=False, stop_when=criterion)
+        assert len(seen) == 3 and all(threads == [1] * len(before) for threads in seen)
+        assert blas_threads() == before
+
 def _mpi(ranks, *arguments, timeout=600, **options):
     command = [MPIEXEC, "-n", str(ranks), sys.executable, *map(str, arguments)]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout, **options)

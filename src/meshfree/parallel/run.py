@@ -35,7 +35,7 @@ from ..boundaries import acts_on_parts
 from ..formulations.variational import SolidWorkspace
 from ..integrators import CentralDifference
 from ..simulation import (ConfigurationError, SimulationUnstable, _copy_checking_finite, _first_negative,
-                          _progress_bar, first_checkpoint, following_checkpoint)
+                          _progress_bar, _thread_pools, first_checkpoint, following_checkpoint)
 from .communicator import Communicator, world
 from .halo import HaloExchange, build_halo, pair_graph
 from .partition import recursive_bisection, work_weights
@@ -274,6 +274,12 @@ class DistributedRun:
         energy_check = simulation._energy_check_on()
         energy_checked = None
         taken, finished, stopping = 0, False, False
+        # BLAS on one thread while the run runs, as in `Simulation.run`: a dot product of more
+        # than 10 000 numbers (a stop criterion's total of a part, every step) starts OpenBLAS's
+        # threads, which spin on the cores after it and stall the compiled loops of this process
+        # and of the others on the machine (the rod-on-rod scene on 2 processes took 188 s so,
+        # 72 s without).
+        blas = _thread_pools().limit(limits=1, user_api="blas")
         try:
             while self.state.time < end_time * (1.0 - 1e-12) and (max_steps is None or taken < max_steps):
                 state, part = self.state, self.workspace
@@ -348,6 +354,7 @@ class DistributedRun:
                 communicator.abort(1)
             raise
         finally:
+            blas.restore_original_limits()
             if bar is not None:
                 bar.close(finished)
         self.gather()
