@@ -208,12 +208,15 @@ def test_the_main_job_on_four_processes_gives_the_summary_of_one(tmp_path):
 
 @needs_mpi
 @pytest.mark.validation
-def test_the_3d_rod_on_two_processes_gives_the_answers_of_one_to_its_stop(tmp_path):
-    """Test 7 in 3-D (a quarter rod, 10 radial: 6 643 particles) to its stop criterion, with
-    its reference updates and contact changes: one process and `mpiexec -n 2 meshfree run`."""
+@pytest.mark.parametrize("scene, options", [("taylor_test7_3d.toml", ["--set", "body.particles=10"]),
+                                            ("rod_on_rod_3d.toml", [])])
+def test_a_3d_scene_on_two_processes_gives_the_answers_of_one_to_its_stop(scene, options, tmp_path):
+    """To its stop criterion, one process and `mpiexec -n 2 meshfree run`: test 7 in 3-D (a
+    quarter rod, 10 radial: 6 643 particles, with its reference updates and contact changes),
+    and the rod-on-rod scene (two rods of 10 579 particles, cut at their interface, meeting
+    through the contact between bodies)."""
     for name, ranks in (("one", 1), ("two", 2)):
-        command = ["-m", "meshfree.cli", "run", SCENES / "taylor_test7_3d.toml", "--set", "body.particles=10",
-                   "--quiet", "--output", tmp_path / name]
+        command = ["-m", "meshfree.cli", "run", SCENES / scene, *options, "--quiet", "--output", tmp_path / name]
         result = (subprocess.run([sys.executable, *map(str, command)], capture_output=True, text=True, timeout=1200)
                   if ranks == 1 else _mpi(ranks, *command, timeout=1200))
         assert result.returncode == 0, result.stderr[-3000:]

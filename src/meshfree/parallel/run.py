@@ -277,8 +277,8 @@ class DistributedRun:
         # BLAS on one thread while the run runs, as in `Simulation.run`: a dot product of more
         # than 10 000 numbers (a stop criterion's total of a part, every step) starts OpenBLAS's
         # threads, which spin on the cores after it and stall the compiled loops of this process
-        # and of the others on the machine (the rod-on-rod scene on 2 processes took 188 s so,
-        # 72 s without).
+        # and of the others on the machine (the rod-on-rod scene on 2 processes took 188 and
+        # 196 s so, 78 s with this limit).
         blas = _thread_pools().limit(limits=1, user_api="blas")
         try:
             while self.state.time < end_time * (1.0 - 1e-12) and (max_steps is None or taken < max_steps):
