@@ -380,3 +380,15 @@ def test_a_gas_whose_energy_no_component_advances_is_refused_and_so_is_one_advan
                                                                "\\(formulation\\) both advance 'specific_energy'"):
         mf.Simulation(initial=gas, material=mf.materials.LagrangianGas(),
                       formulation=mf.formulations.TotalLagrangian(), **common)
+
+
+@pytest.mark.parametrize("label", [-1.0, 0.5, np.nan])
+def test_the_contact_between_bodies_refuses_body_indices_that_are_not_0_1_2(label):
+    """The contact's bounding boxes are kept by body index: a state whose ``body`` holds
+    anything but 0, 1, 2, ... is refused before the first step, naming the particle and its
+    value."""
+    state = mf.particles.ParticleState.allocate({"position", "mass", "density", "body", "contact_radius"},
+                                               particle_count=3, dim=2)
+    state.fill({"position": np.zeros((3, 2)), "mass": 1e-6, "density": 7830.0, "body": np.array([0.0, 1.0, label])})
+    with pytest.raises(ValueError, match=f"particle 2 has body {label!r}"):
+        BodyContact(normal=Hertz(modulus=115e9)).initialise(state, np.zeros(3, dtype=bool))

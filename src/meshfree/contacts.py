@@ -206,6 +206,11 @@ class BodyContact(Boundary):
         return None
 
     def initialise(self, state, on_axis):
+        body = np.asarray(state.body)
+        wrong = np.flatnonzero(~((body >= 0.0) & (body == np.floor(body))))
+        if wrong.size:
+            raise ValueError(f"BodyContact needs the body indices 0, 1, 2, ... that combine_bodies gives; particle "
+                             f"{int(wrong[0])} has body {float(body[wrong[0]])!r}")
         state.contact_radius[...] = self.radius_ratio * (state.mass / state.density) ** (1.0 / state.dim)
 
     def _pairs(self, state):
@@ -215,7 +220,7 @@ class BodyContact(Boundary):
         from .neighbors import NeighborList
 
         reach = _contact_reach(float(state.contact_radius.max()))
-        candidates = _near_boxes(state.position, state.body, _body_boxes(state.position, state.body), reach)
+        candidates = _near_boxes(state.position, state.body, *_body_boxes(state.position, state.body), reach)
         offsets = np.zeros(state.particle_count + 1, dtype=np.int64)
         if candidates.size == 0:
             return NeighborList(offsets=offsets, indices=np.empty(0, dtype=np.int64))
@@ -270,16 +275,15 @@ class BodyContactOnPart(BodyContact):
         another process owns it. None where there are none."""
         communicator, dim = self.communicator, state.dim
         reported = communicator.allgather((float(state.contact_radius.max(initial=0.0)),
-                                           _body_boxes(state.position, state.body)))
-        reach = _contact_reach(max(radius for radius, _ in reported))
-        boxes: dict = {}
-        for _, process_boxes in reported:
-            for label, (lower, upper) in process_boxes.items():
-                if label in boxes:
-                    boxes[label] = (np.minimum(boxes[label][0], lower), np.maximum(boxes[label][1], upper))
-                else:
-                    boxes[label] = (lower, upper)
-        near = _near_boxes(state.position, state.body, boxes, reach)
+                                           *_body_boxes(state.position, state.body)))
+        reach = _contact_reach(max(radius for radius, _, _ in reported))
+        count = max(lower.shape[0] for _, lower, _ in reported)
+        lower, upper = np.full((count, dim), np.inf), np.full((count, dim), -np.inf)
+        for _, process_lower, process_upper in reported:  # (the least and greatest: exact, in any order)
+            rows = process_lower.shape[0]
+            np.minimum(lower[:rows], process_lower, out=lower[:rows])
+            np.maximum(upper[:rows], process_upper, out=upper[:rows])
+        near = _near_boxes(state.position, state.body, lower, upper, reach)
         rows = np.column_stack([self.particles[near].astype(np.float64), state.position[near],
                                 state.contact_radius[near], state.mass[near], state.body[near]])
         cloud = communicator.gather_rows(rows.reshape(-1, dim + 4))
@@ -378,29 +382,61 @@ def _near_other_bodies(position, body, reach) -> np.ndarray:
     every side. A particle within ``reach`` of a particle of another body is one of them, and
     so is its partner, since each lies within ``reach`` of the other's box; the others cannot
     touch another body. O(particles x bodies)."""
-    return _near_boxes(position, body, _body_boxes(position, body), reach)
+    return _near_boxes(position, body, *_body_boxes(position, body), reach)
 
 
-def _body_boxes(position, body) -> dict:
-    """{body: (lower, upper)}: the bounding box of each body's particles in ``position``."""
-    boxes = {}
-    for label in np.unique(body):
-        own = body == label
-        boxes[float(label)] = (position[own].min(axis=0), position[own].max(axis=0))
-    return boxes
+def _body_boxes(position, body) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper), each (bodies, d): row b the bounding box of body b's particles in
+    ``position`` (body indices 0, 1, ..., `BodyContact.initialise` checks them). A body without
+    particles here has the empty box (lower +inf, upper -inf), so that the boxes of the parts
+    of a body held by several processes combine by their least and greatest
+    (`BodyContactOnPart`)."""
+    count = int(body.max()) + 1 if body.size else 0
+    lower = np.full((count, position.shape[1]), np.inf)
+    upper = np.full((count, position.shape[1]), -np.inf)
+    _widen_boxes(position, body, lower, upper)
+    return lower, upper
 
 
-def _near_boxes(position, body, boxes, reach) -> np.ndarray:
-    """The particles (ascending) inside the box of another body than their own (``boxes``,
-    `_body_boxes`: of the whole body, here or reduced over the processes), widened by
-    ``reach`` on every side (`_near_other_bodies`)."""
-    near = np.zeros(body.size, dtype=bool)
-    if len(boxes) < 2:
-        return np.flatnonzero(near)
-    for label, (lower, upper) in sorted(boxes.items()):
-        own = body == label
-        near |= ~own & np.all((position >= lower - reach) & (position <= upper + reach), axis=1)
+@numba.njit(cache=True)
+def _widen_boxes(position, body, lower, upper):
+    """Each body's box in ``lower``, ``upper`` widened to hold its particles (`_body_boxes`)."""
+    for i in range(position.shape[0]):
+        b = np.int64(body[i])
+        for a in range(position.shape[1]):
+            x = position[i, a]
+            if x < lower[b, a]:
+                lower[b, a] = x
+            if x > upper[b, a]:
+                upper[b, a] = x
+
+
+def _near_boxes(position, body, lower, upper, reach) -> np.ndarray:
+    """The particles (ascending) inside the box of another body than their own (``lower``,
+    ``upper``: `_body_boxes`, of the whole body, here or combined over the processes),
+    widened by ``reach`` on every side (`_near_other_bodies`)."""
+    near = np.zeros(body.size, dtype=np.bool_)
+    _inside_other_boxes(position, body, lower, upper, reach, near)
     return np.flatnonzero(near)
+
+
+@numba.njit(cache=True)
+def _inside_other_boxes(position, body, lower, upper, reach, near):
+    """near[i]: whether particle i lies in another body's box widened by ``reach``."""
+    for i in range(position.shape[0]):
+        own = np.int64(body[i])
+        for b in range(lower.shape[0]):
+            if b == own:
+                continue
+            inside = True
+            for a in range(position.shape[1]):
+                x = position[i, a]
+                if not (x >= lower[b, a] - reach and x <= upper[b, a] + reach):
+                    inside = False
+                    break
+            if inside:
+                near[i] = True
+                break
 
 
 _NO_ACCELERATION = np.empty((0, 1))
