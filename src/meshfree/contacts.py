@@ -21,7 +21,8 @@ a repulsion between every two particles of different bodies closer than the sum 
 contact radii, along the line of their centres, as LAMMPS SMD's pair style ``smd/hertz``
 (Ganzenmueller 2015, Comput. Methods Appl. Mech. Engrg. 286:87) treats them: equal and
 opposite, so that it conserves linear and angular momentum exactly, with a potential energy
-(the ``body contact`` line of the energy account).
+(the ``body contact`` line of the energy account). On the part of the body that one process
+of a parallel run holds, it acts as `BodyContactOnPart` (`meshfree.parallel`).
 """
 
 from __future__ import annotations

@@ -10,11 +10,12 @@ import pytest
 
 from meshfree.boundaries import Boundary
 from meshfree.formulations.variational import SolidWorkspace
-from meshfree.parallel import SingleProcess, admission_problems, recursive_bisection
+from meshfree.parallel import DistributedRun, SingleProcess, admission_problems, recursive_bisection
 from meshfree.parallel import halo as halo_module
 from meshfree.parallel.halo import HaloExchange, all_halos, pair_graph
 from meshfree.parallel.solid import PAIR_FIELDS, PARTICLE_FIELDS, HaloTooThin, local_state, local_workspace
 from meshfree.problems import taylor
+from meshfree.simulation import ConfigurationError
 
 
 @pytest.fixture(scope="module")
@@ -159,6 +160,22 @@ def test_what_cannot_run_over_processes_is_named():
                         f"on each particle by its own fields alone) nor give its own on_part, so it cannot act on a "
                         f"part of the body"]
     assert admission_problems(rod) == []
+
+
+class Declining(Watching):
+    """A user's boundary that gives its own on_part, and declines a part."""
+
+    def on_part(self, communicator, particles):
+        return None
+
+
+def test_a_boundary_whose_on_part_declines_is_refused_before_the_first_step():
+    rod = taylor.build(radial_particles=4)
+    declining = attrs.evolve(rod, boundaries=(*rod.boundaries, attrs.frozen(Declining)()))
+    assert admission_problems(declining) == []
+    with pytest.raises(ConfigurationError, match=rf"boundary {len(rod.boundaries)} \(Declining\): its on_part gave "
+                                                 r"None, so it cannot act on a part of the body"):
+        DistributedRun(declining, SingleProcess())
 
 
 def test_a_particle_joined_to_more_than_127_held_particles_joins_the_halo():

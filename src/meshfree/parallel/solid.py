@@ -13,6 +13,7 @@ from attrs import define
 from ..formulations.variational import SolidWorkspace
 from ..materials import Kinematics
 from ..particles import ParticleState
+from ..simulation import ConfigurationError
 from .halo import Halo, _row_pairs
 
 __all__ = ["LocalSolidWorkspace", "local_workspace", "local_state", "PARTICLE_FIELDS", "PAIR_FIELDS"]
@@ -127,10 +128,13 @@ def local_workspace(whole: SolidWorkspace, halo: Halo, communicator, *, removed_
             values[name] = type(value)(value) if not isinstance(value, np.ndarray) else value.copy()
         else:
             values[name] = value
+    boundaries = tuple(boundary.on_part(communicator, particles[:halo.owned_count]) for boundary in whole.boundaries)
+    refused = [f"boundary {index} ({type(boundary).__name__})" for index, (boundary, on_part)
+               in enumerate(zip(whole.boundaries, boundaries)) if on_part is None]
+    if refused:
+        raise ConfigurationError(f"{', '.join(refused)}: its on_part gave None, so it cannot act on a part of the body")
     values.update(real_count=int(particles.size), removed_energy=dict(removed_energy),
-                  constraint_impulse=np.array(constraint_impulse, dtype=np.float64),
-                  boundaries=tuple(boundary.on_part(communicator, particles[:halo.owned_count])
-                                   for boundary in whole.boundaries))
+                  constraint_impulse=np.array(constraint_impulse, dtype=np.float64), boundaries=boundaries)
     rows, pairs = _cut_rows(whole.row_bounds, particles[:halo.full_rows], particles.size)
     neighbour = local[whole.neighbour[pairs]]
     transpose_bounds, transposed = _cut_rows(whole.transpose_bounds, particles[:halo.owned_count], particles.size)
