@@ -90,6 +90,7 @@ def test_blas_runs_on_one_thread_while_a_part_runs():
         assert len(seen) == 3 and all(threads == [1] * len(before) for threads in seen)
         assert blas_threads() == before
 
+
 def _mpi(ranks, *arguments, timeout=600, **options):
     command = [MPIEXEC, "-n", str(ranks), sys.executable, *map(str, arguments)]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout, **options)
