@@ -266,14 +266,11 @@ class BodyContactOnPart(BodyContact):
     communicator: object = field(eq=False, repr=False)
     particles: np.ndarray = field(eq=False, repr=lambda a: f"array(shape={a.shape})")
 
-    def on_part(self, communicator, particles):
-        return BodyContact.on_part(self, communicator, particles)
-
     def _near_cloud(self, state):
-        """(own, cloud): the whole body's particles that can touch another body, gathered
-        from every process in the whole body's order, as rows of (position, radius, mass,
-        body), and for each of them its index among ``state``'s particles, or -1 where
-        another process owns it. None where there are none."""
+        """(own, position, body, radius, mass, pairs): the whole body's particles that can
+        touch another body, gathered from every process in the whole body's order, with their
+        pairs (`_candidate_pairs`) and, for each, its index among ``state``'s particles or -1
+        where another process owns it. None where there are none."""
         communicator, dim = self.communicator, state.dim
         reported = communicator.allgather((float(state.contact_radius.max(initial=0.0)),
                                            *_body_boxes(state.position, state.body)))
@@ -295,22 +292,21 @@ class BodyContactOnPart(BodyContact):
         whole_index = cloud[:, 0].astype(np.int64)
         mine = np.isin(whole_index, self.particles[near])
         own[mine] = np.searchsorted(self.particles, whole_index[mine])
-        return own, np.ascontiguousarray(cloud[:, 1:]), reach
+        position, radius, mass, body = (np.ascontiguousarray(column) for column in
+                                        (cloud[:, 1:dim + 1], cloud[:, dim + 1], cloud[:, dim + 2], cloud[:, dim + 3]))
+        return own, position, body, radius, mass, _candidate_pairs(position, reach)
 
     def add_acceleration(self, state, acceleration):
         near = self._near_cloud(state)
         if near is None:
             return None
-        own, cloud, reach = near
-        dim, mine = state.dim, own >= 0
-        position = np.ascontiguousarray(cloud[:, :dim])
-        pairs = _candidate_pairs(position, reach)
+        own, position, body, radius, mass, pairs = near
+        mine = own >= 0
         # Each own particle's force starts from its acceleration so far and takes the pairs'
         # terms in the whole body's order; the other processes' particles' rows are discarded.
-        buffer = np.zeros((cloud.shape[0], acceleration.shape[1]))
+        buffer = np.zeros((own.size, acceleration.shape[1]))
         buffer[mine] = acceleration[own[mine]]
-        _hertz(position, np.ascontiguousarray(cloud[:, dim + 2]), np.ascontiguousarray(cloud[:, dim]),
-               np.ascontiguousarray(cloud[:, dim + 1]), pairs.offsets, pairs.indices, self.normal.modulus, buffer)
+        _hertz(position, body, radius, mass, pairs.offsets, pairs.indices, self.normal.modulus, buffer)
         acceleration[own[mine]] = buffer[mine]
         return None
 
@@ -318,17 +314,14 @@ class BodyContactOnPart(BodyContact):
         near = self._near_cloud(state)
         if near is None:
             return {"body contact": 0.0}
-        own, cloud, reach = near
-        dim = state.dim
-        position = np.ascontiguousarray(cloud[:, :dim])
-        pairs = _candidate_pairs(position, reach)
+        own, position, body, radius, mass, pairs = near
+        # The rows of its own particles alone: each pair counted by the process of its first.
         counts = np.diff(pairs.offsets)
         kept = np.repeat(own >= 0, counts)
         counts[own < 0] = 0
         offsets = np.concatenate([[0], np.cumsum(counts)])
-        return {"body contact": _hertz(position, np.ascontiguousarray(cloud[:, dim + 2]),
-                                       np.ascontiguousarray(cloud[:, dim]), np.ascontiguousarray(cloud[:, dim + 1]),
-                                       offsets, pairs.indices[kept], self.normal.modulus, _NO_ACCELERATION)}
+        return {"body contact": _hertz(position, body, radius, mass, offsets, pairs.indices[kept],
+                                       self.normal.modulus, _NO_ACCELERATION)}
 
 
 def _contact_reach(largest_radius: float) -> float:
