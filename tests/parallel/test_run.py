@@ -140,7 +140,7 @@ def test_meshfree_run_on_two_processes_writes_the_outputs_of_one(tmp_path):
 @needs_mpi
 def test_a_killed_process_ends_the_job_and_the_checkpoints_restart_on_any_count(tmp_path):
     """One process of a 2-process run is killed after its second checkpoint: the job ends with
-    a message, the checkpoints read back (their checksums hold), and a restart from the last
+    a message that says a process died, the checkpoints read back (their checksums hold), and a restart from the last
     one on 1 and on 3 processes ends bit for bit where the uninterrupted run ends."""
     from meshfree import checkpoints
 
@@ -164,7 +164,11 @@ def test_a_killed_process_ends_the_job_and_the_checkpoints_restart_on_any_count(
     stdout, stderr = job.communicate(timeout=120)
     assert job.returncode != 0
     message = stdout + stderr  # (MPICH's launcher writes its report on standard output)
-    assert "Killed (signal 9)" in message, message[-2000:]
+    # Whoever learns of the death first says so: the launcher, or the surviving process, whose
+    # next exchange or reduction fails (it then names the call and ends the job).
+    launcher = "Killed (signal 9)" in message
+    survivor = "CommunicationFailed" in message and "another process of the run has likely died" in message
+    assert launcher or survivor, message[-2000:]
     written = checkpoints.checkpoint_files(directory)
     assert len(written) >= 2
     for path in written:

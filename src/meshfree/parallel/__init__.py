@@ -7,10 +7,10 @@ The names below are loaded when first used, so that a program that only asks `wo
 many processes it runs on (every `meshfree` command) loads neither scipy's sparse matrices
 nor the run's loops."""
 
-from .communicator import Communicator, MPICommunicator, SingleProcess, world
+from .communicator import CommunicationFailed, Communicator, MPICommunicator, SingleProcess, world
 
-__all__ = ["Communicator", "MPICommunicator", "SingleProcess", "world", "recursive_bisection", "DistributedRun",
-           "PartOfBody", "admission_problems"]
+__all__ = ["CommunicationFailed", "Communicator", "MPICommunicator", "SingleProcess", "world", "recursive_bisection",
+           "DistributedRun", "PartOfBody", "admission_problems"]
 
 _LAZY = {"recursive_bisection": "partition", "DistributedRun": "run", "PartOfBody": "run",
          "admission_problems": "run"}

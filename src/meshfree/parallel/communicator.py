@@ -12,7 +12,13 @@ import time
 
 import numpy as np
 
-__all__ = ["Communicator", "SingleProcess", "MPICommunicator", "world"]
+__all__ = ["Communicator", "SingleProcess", "MPICommunicator", "CommunicationFailed", "world"]
+
+
+class CommunicationFailed(RuntimeError):
+    """A reduction, gather or exchange between the processes of a run failed. Most often another
+    process has died (killed, or out of memory) and this one learnt it before the launcher
+    ended the job; the message names the call, the processes it involved and MPI's own words."""
 
 
 class Communicator(abc.ABC):
@@ -98,17 +104,28 @@ class SingleProcess(Communicator):
 
 
 def _timed(method):
-    """``method`` with its wall time added to the communicator's ``seconds``."""
+    """``method`` with its wall time added to the communicator's ``seconds``, and an MPI error
+    in it raised as `CommunicationFailed` (mpi4py's own, for a dead process, reads "See the
+    MPI_ERROR field in MPI_Status for the error code")."""
 
     @functools.wraps(method)
     def timed(self, *arguments):
         began = time.perf_counter()
         try:
             return method(self, *arguments)
+        except self._MPI.Exception as error:
+            raise CommunicationFailed(f"{method.__name__} over the {self.size} processes failed at process "
+                                      f"{self.rank} (MPI: {_error_text(error)}); another process of the run has "
+                                      "likely died") from error
         finally:
             self.seconds += time.perf_counter() - began
 
     return timed
+
+
+def _error_text(error) -> str:
+    """MPI's words for ``error`` (an mpi4py ``MPI.Exception``), one line."""
+    return " ".join(str(error.Get_error_string()).split())
 
 
 class MPICommunicator(Communicator):
@@ -190,9 +207,23 @@ class MPICommunicator(Communicator):
 
     @_timed
     def exchange(self, sends, receives):
+        MPI = self._MPI
+        peers = [*receives, *sends]
         requests = [self.comm.Irecv(buffer, source=rank, tag=17) for rank, buffer in receives.items()]
         requests += [self.comm.Isend(buffer, dest=rank, tag=17) for rank, buffer in sends.items()]
-        self._MPI.Request.Waitall(requests)
+        statuses = [MPI.Status() for _ in requests]
+        try:
+            MPI.Request.Waitall(requests, statuses)
+        except MPI.Exception as error:
+            # Each request's status holds its own error (the exception's is MPI_ERR_IN_STATUS).
+            failed = {peer: status.Get_error() for peer, status in zip(peers, statuses)
+                      if status.Get_error() not in (MPI.SUCCESS, MPI.ERR_PENDING)}
+            words = "; ".join(f"process {peer}: {' '.join(MPI.Get_error_string(code).split())}"
+                              for peer, code in sorted(failed.items())) or _error_text(error)
+            raise CommunicationFailed(f"the halo exchange of process {self.rank} with process"
+                                      f"{'es' if len(set(failed or peers)) > 1 else ''} "
+                                      f"{', '.join(map(str, sorted(set(failed or peers))))} failed (MPI: {words}); "
+                                      "another process of the run has likely died") from error
 
     def abort(self, code=1):
         self.comm.Abort(code)
