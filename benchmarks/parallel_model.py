@@ -30,12 +30,11 @@ import math
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse
 
 from meshfree.kernels import RevisedGaussian
 from meshfree.neighbors import find_neighbors
 from meshfree.parallel import recursive_bisection
-from meshfree.parallel.halo import all_halos
+from meshfree.parallel.halo import PairJoins, all_halos
 
 ROOT = Path(__file__).resolve().parents[1]
 RADIUS, LENGTH = 3.7975e-3, 37.97e-3
@@ -51,19 +50,19 @@ def rod_lattice(particles: int, quarter: bool) -> tuple[np.ndarray, float]:
     return points[inside], spacing
 
 
-def pair_graph(points, spacing, smoothing_ratio=1.5):
+def lattice_joins(points, spacing, smoothing_ratio=1.5):
+    """The joins of the lattice's neighbour pairs (`PairJoins`): one support for every point,
+    so the pairs are symmetric and each row is its own transposed row."""
     found = find_neighbors(points, RevisedGaussian().support * smoothing_ratio * spacing)
-    rows = np.repeat(np.arange(points.shape[0]), found.counts)
-    graph = scipy.sparse.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, found.indices)),
-                                    shape=(points.shape[0],) * 2)
-    return ((graph + graph.T) > 0).astype(np.int8).tocsr()
+    bounds = np.stack([found.offsets[:-1], found.offsets[1:]], axis=1).astype(np.uint64)
+    return PairJoins(bounds, found.indices, bounds, found.indices)
 
 
-def halo_table(points, graph, processes, width):
+def halo_table(points, joins, processes, width):
     table = []
     for parts in processes:
         owner = recursive_bisection(points, parts)
-        halos = all_halos(graph, owner, parts)
+        halos = all_halos(joins, owner, parts)
         rows = [halo.full_rows for halo in halos]
         busiest = int(np.argmax(rows))
         table.append({"processes": parts, "particles_per_process": points.shape[0] / parts,
@@ -105,10 +104,10 @@ def main() -> None:
               "latency_s": arguments.latency, "bandwidth_B_s": arguments.bandwidth, "rods": {}}
     for name, (radial, quarter) in rods.items():
         points, spacing = rod_lattice(radial, quarter)
-        graph = pair_graph(points, spacing)
+        joins = lattice_joins(points, spacing)
         n = points.shape[0]
         measured_only = radial < 20  # the rods measured here: 1 and 2 processes, to set the model beside them
-        table = halo_table(points, graph, [p for p in processes if n / p >= 8 and (p <= 2 or not measured_only)],
+        table = halo_table(points, joins, [p for p in processes if n / p >= 8 and (p <= 2 or not measured_only)],
                            width)
         one = t_rows * n + t_update_per_particle * n / (steps / updates)
         for row in table:

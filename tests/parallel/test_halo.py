@@ -7,12 +7,15 @@ from __future__ import annotations
 import attrs
 import numpy as np
 import pytest
+import scipy.sparse
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from meshfree.boundaries import Boundary
 from meshfree.formulations.variational import SolidWorkspace
 from meshfree.parallel import DistributedRun, SingleProcess, admission_problems, recursive_bisection
 from meshfree.parallel import halo as halo_module
-from meshfree.parallel.halo import HaloExchange, all_halos, pair_graph
+from meshfree.parallel.halo import HaloExchange, PairJoins, all_halos
 from meshfree.parallel.solid import PAIR_FIELDS, PARTICLE_FIELDS, HaloTooThin, local_state, local_workspace
 from meshfree.problems import taylor
 from meshfree.simulation import ConfigurationError
@@ -31,7 +34,7 @@ def rod():
 def _parts(simulation, parts):
     whole = simulation.workspace
     owner = recursive_bisection(whole.reference_position, parts)
-    return owner, all_halos(pair_graph(whole.row_bounds, whole.neighbour), owner, parts)
+    return owner, all_halos(PairJoins.of(whole), owner, parts)
 
 
 def _cut(simulation, halo):
@@ -178,17 +181,66 @@ def test_a_boundary_whose_on_part_declines_is_refused_before_the_first_step():
         DistributedRun(declining, SingleProcess())
 
 
-def test_a_particle_joined_to_more_than_127_held_particles_joins_the_halo():
-    """A support grown by a reference update can hold hundreds of particles in 3-D: the count of
-    held neighbours must not wrap (it did in 8 bits: 200 wraps to -56)."""
-    import scipy.sparse
+class _SparseJoins:
+    """The joins of a symmetric 0/1 sparse matrix: the oracle for `PairJoins`, built another way
+    (rows and columns of every pair, then the matrix and its transpose added)."""
 
+    def __init__(self, graph):
+        self.graph = graph
+
+    @classmethod
+    def of_rows(cls, row_bounds, neighbour):
+        n = row_bounds.shape[0]
+        lengths = (row_bounds[:, -1] - row_bounds[:, 0]).astype(np.int64)
+        rows = np.repeat(np.arange(n), lengths)
+        columns = np.concatenate([neighbour[b[0]:b[-1]] for b in row_bounds.astype(np.int64)]).astype(np.int64)
+        graph = scipy.sparse.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, columns)), shape=(n, n))
+        return cls(((graph + graph.T) > 0).astype(np.int8).tocsr())
+
+    def joined(self, held):
+        return (self.graph @ held.astype(np.int32)) > 0
+
+
+@settings(max_examples=25, deadline=None)
+@given(fraction=st.floats(0.0, 1.0), seed=st.integers(0, 2**32 - 1))
+def test_the_joins_of_the_pairs_are_the_particles_a_pair_joins_either_way(rod, fraction, seed):
+    """`PairJoins` walks the held particles' rows and transposed rows; the oracle adds the pairs'
+    matrix to its transpose. On the fixture's rod (rows with images across the axis and the
+    anvil) and random held sets, the two mark the same particles. It cannot detect a fault in
+    the transposed pairs themselves, which test_the_rows_of_a_part_are_the_whole_bodys_in_their_order
+    checks row by row."""
+    whole = rod.workspace
+    held = np.random.default_rng(seed).random(whole.real_count) < fraction
+    oracle = _SparseJoins.of_rows(whole.row_bounds, whole.neighbour)
+    np.testing.assert_array_equal(PairJoins.of(whole).joined(held), oracle.joined(held))
+
+
+def test_each_particle_alone_is_joined_to_its_row_and_to_the_rows_that_hold_it(rod):
+    """Held one at a time, every particle of the rod: the fixture's pairs are not symmetric (74
+    of its 4 318 entries, where supports grew at the update), so a walk of the rows alone, or of
+    the transposed rows alone, marks other particles than the oracle."""
+    whole = rod.workspace
+    joins, oracle = PairJoins.of(whole), _SparseJoins.of_rows(whole.row_bounds, whole.neighbour)
+    held = np.zeros(whole.real_count, dtype=bool)
+    for particle in range(whole.real_count):
+        held[particle] = True
+        np.testing.assert_array_equal(joins.joined(held), oracle.joined(held), err_msg=f"particle {particle}")
+        held[particle] = False
+
+
+def test_a_particle_joined_to_more_than_127_held_particles_joins_the_halo():
+    """A support grown by a reference update can hold hundreds of particles in 3-D. A hub whose
+    row holds 200 spokes, and which no spoke's row holds, is found from the spokes' transposed
+    rows alone; and the oracle's count of held neighbours does not wrap (it did in 8 bits: 200
+    wraps to -56)."""
     spokes = 200
-    rows = np.concatenate([np.zeros(spokes, dtype=np.int64), np.arange(1, spokes + 1)])
-    columns = np.concatenate([np.arange(1, spokes + 1), np.zeros(spokes, dtype=np.int64)])
-    graph = scipy.sparse.csr_matrix((np.ones(2 * spokes, dtype=np.int8), (rows, columns)),
-                                    shape=(spokes + 1, spokes + 1))
+    hub_row = np.arange(1, spokes + 1, dtype=np.uint32)  # the hub (0) sees every spoke; no spoke sees it
+    row_bounds = np.concatenate([[[0, spokes]], np.full((spokes, 2), spokes)]).astype(np.uint64)
+    transpose_bounds = np.stack([np.r_[0, 0:spokes], np.r_[0, 1:spokes + 1]], axis=1).astype(np.uint64)
+    joins = PairJoins(row_bounds, hub_row, transpose_bounds, np.zeros(spokes, dtype=np.uint32))
     owner = np.ones(spokes + 1, dtype=np.int64)
     owner[0] = 0  # the hub is process 0's; its 200 spokes are process 1's
-    halo = halo_module._layers(graph, owner, 1)
+    halo = halo_module._layers(joins, owner, 1)
     assert 0 in halo[0][halo[1]:halo[2]]  # the hub is in process 1's layer 1
+    oracle = _SparseJoins.of_rows(row_bounds, hub_row)
+    assert 0 in halo_module._layers(oracle, owner, 1)[0][halo[1]:halo[2]]

@@ -23,10 +23,9 @@ import time as clock
 
 import numba
 import numpy as np
-import scipy.sparse
 from attrs import field, frozen
 
-__all__ = ["Halo", "pair_graph", "build_halo", "all_halos", "HaloExchange", "LAYERS"]
+__all__ = ["Halo", "PairJoins", "build_halo", "all_halos", "HaloExchange", "LAYERS"]
 
 #: The layers of neighbours a process holds besides its own particles (module docstring).
 LAYERS = 2
@@ -51,16 +50,39 @@ class Halo:
         return int(self.particles.size - self.owned_count)
 
 
-def pair_graph(row_bounds, neighbour) -> scipy.sparse.csr_matrix:
-    """The particles joined by a reference pair, either way: a symmetric (n, n) matrix with a
-    non-zero (i, k) where k is in i's row or i in k's (mirror images count as their source)."""
-    n = row_bounds.shape[0]
-    lengths = (row_bounds[:, -1] - row_bounds[:, 0]).astype(np.int64)
-    rows = np.repeat(np.arange(n), lengths)
-    order = _row_pairs(row_bounds.astype(np.int64), lengths)
-    columns = neighbour[order].astype(np.int64)
-    graph = scipy.sparse.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, columns)), shape=(n, n))
-    return ((graph + graph.T) > 0).astype(np.int8).tocsr()
+@frozen
+class PairJoins:
+    """The particles joined by the reference pairs either way: k is joined to i where k is in
+    i's row or i in k's (mirror images count as their source, since a row names an image by its
+    source). ``joined(held)`` marks every particle joined to a held one, walking the rows and
+    transposed rows of the held particles alone (a compiled loop: 2-6 ms on the 23 023-particle
+    rod, where building the same relation as a sparse matrix took 85-107 ms a cut)."""
+
+    row_bounds: np.ndarray = field(repr=False)
+    neighbour: np.ndarray = field(repr=False)
+    transpose_bounds: np.ndarray = field(repr=False)
+    transpose_owner: np.ndarray = field(repr=False)
+
+    @classmethod
+    def of(cls, workspace) -> PairJoins:
+        """The joins of a `meshfree.formulations.variational.SolidWorkspace`'s pairs."""
+        return cls(workspace.row_bounds, workspace.neighbour, workspace.transpose_bounds, workspace.transpose_owner)
+
+    def joined(self, held: np.ndarray) -> np.ndarray:
+        out = np.zeros(held.shape[0], dtype=np.bool_)
+        _mark_joined(self.row_bounds, self.neighbour, self.transpose_bounds, self.transpose_owner, held, out)
+        return out
+
+
+@numba.njit(cache=True)
+def _mark_joined(row_bounds, neighbour, transpose_bounds, transpose_owner, held, out):
+    last = row_bounds.shape[1] - 1
+    for i in range(row_bounds.shape[0]):
+        if held[i]:
+            for p in range(row_bounds[i, 0], row_bounds[i, last]):
+                out[neighbour[p]] = True
+            for t in range(transpose_bounds[i, 0], transpose_bounds[i, last]):
+                out[transpose_owner[t]] = True
 
 
 def _row_pairs(bounds, lengths) -> np.ndarray:
@@ -69,19 +91,15 @@ def _row_pairs(bounds, lengths) -> np.ndarray:
     return starts + np.arange(int(lengths.sum()))
 
 
-def _joined(graph, members) -> np.ndarray:
-    # (int32: an int8 product would wrap past 127 joined members, as a support grown by a
-    # reference update can hold in 3-D)
-    return (graph @ members.astype(np.int32)) > 0
-
-
-def _layers(graph, owner, rank):
-    """(particles, owned_count, full_rows, receive) of process ``rank`` (`Halo`)."""
+def _layers(joins, owner, rank):
+    """(particles, owned_count, full_rows, receive) of process ``rank`` (`Halo`), ``joins``
+    giving the particles joined to a set of them (`PairJoins`, or any object with its
+    ``joined``)."""
     owned = owner == rank
     layers = [owned]
     held = owned.copy()
     for _ in range(LAYERS):
-        layer = _joined(graph, held) & ~held
+        layer = joins.joined(held) & ~held
         layers.append(layer)
         held |= layer
     particles = np.concatenate([np.flatnonzero(layer) for layer in layers])
@@ -97,21 +115,21 @@ def _send_plan(particles, requested):
     return {q: local[ids] for q, ids in enumerate(requested) if ids.size}
 
 
-def build_halo(graph, owner, communicator) -> Halo:
+def build_halo(joins, owner, communicator) -> Halo:
     """This process's particles (module docstring) for the partition ``owner`` (the process of
     each particle of the whole body), and the plan of its halo exchange, agreed with the others
     (one `Communicator.alltoall` of the particles each needs from each)."""
-    particles, owned_count, full_rows, receive = _layers(graph, owner, communicator.rank)
+    particles, owned_count, full_rows, receive = _layers(joins, owner, communicator.rank)
     wanted = [particles[receive[q]] if q in receive else np.empty(0, dtype=np.int64)
               for q in range(communicator.size)]
     send = _send_plan(particles, communicator.alltoall(wanted))
     return Halo(particles=particles, owned_count=owned_count, full_rows=full_rows, send=send, receive=receive)
 
 
-def all_halos(graph, owner, parts: int) -> list[Halo]:
+def all_halos(joins, owner, parts: int) -> list[Halo]:
     """Every process's `Halo` for the partition ``owner`` into ``parts``, made in one process
     (what `build_halo` makes on each, for a test or a look at a partition)."""
-    layers = [_layers(graph, owner, rank) for rank in range(parts)]
+    layers = [_layers(joins, owner, rank) for rank in range(parts)]
     halos = []
     for rank, (particles, owned_count, full_rows, receive) in enumerate(layers):
         requested = [other[0][other[3][rank]] if rank in other[3] else np.empty(0, dtype=np.int64)

@@ -37,7 +37,7 @@ from ..integrators import CentralDifference
 from ..simulation import (ConfigurationError, SimulationUnstable, _copy_checking_finite, _first_negative,
                           _progress_bar, _thread_pools, first_checkpoint, following_checkpoint)
 from .communicator import Communicator, world
-from .halo import HaloExchange, build_halo, pair_graph
+from .halo import HaloExchange, PairJoins, build_halo
 from .partition import recursive_bisection, work_weights
 from .solid import PARTICLE_FIELDS, local_state, local_workspace
 
@@ -106,7 +106,7 @@ class DistributedRun:
         whole, communicator = self.simulation.workspace, self.communicator
         owner = recursive_bisection(whole.reference_position, communicator.size,
                                     work_weights(whole.row_bounds, whole.transpose_bounds))
-        self.halo = build_halo(pair_graph(whole.row_bounds, whole.neighbour), owner, communicator)
+        self.halo = build_halo(PairJoins.of(whole), owner, communicator)
         self.state = local_state(self.simulation.state, self.halo)
         first = communicator.rank == 0  # the accounts so far are the whole's: one process carries them
         self.workspace = local_workspace(
