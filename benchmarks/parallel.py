@@ -15,6 +15,7 @@ then the strong-scaling efficiency T(1 thread) / (R T(R processes)), and whether
 fields are bit for bit those of one process.
 
     python benchmarks/parallel.py [--scene taylor_test7_3d] [--particles 10] [--ranks 2] [--repeats 2]
+                                  [--no-rebalance]
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ def _build(scene_name: str, particles: int):
     return build_scene(document, name=f"{scene_name}.toml")
 
 
-def worker(scene_name: str, particles: int, mode: str, out: str) -> None:
+def worker(scene_name: str, particles: int, mode: str, out: str, rebalance: bool = True) -> None:
     """One run (in this process, or in each of an MPI job's), its figures as a JSON line."""
     scene = _build(scene_name, particles)
     simulation, stop = scene.simulation, scene.stop_when()
@@ -64,10 +65,10 @@ def worker(scene_name: str, particles: int, mode: str, out: str) -> None:
         rank = 0
         figures = {"update_seconds_whole": spent[0], "updates": len(simulation.workspace.reference_updates)}
     else:
-        from meshfree.parallel import DistributedRun, world
+        from meshfree.parallel import DistributedRun, LoadBalance, world
 
         communicator = world()
-        run = DistributedRun(simulation, communicator)
+        run = DistributedRun(simulation, communicator, load_balance=LoadBalance() if rebalance else None)
         start = time.perf_counter()
         run.run(scene.end_time, progress=False, stop_when=stop)
         wall = time.perf_counter() - start
@@ -80,7 +81,9 @@ def worker(scene_name: str, particles: int, mode: str, out: str) -> None:
                    "owned": communicator.allgather(run.halo.owned_count),
                    "halo": communicator.allgather(run.halo.halo_count),
                    "values_sent_per_step": communicator.allgather(run.workspace.exchange.values_per_step),
-                   "gathers": run.gathers, "gather_seconds": communicator.allgather(run.gather_seconds)}
+                   "gathers": run.gathers, "gather_seconds": communicator.allgather(run.gather_seconds),
+                   "rebalances": run.rebalances, "rebalance_seconds": communicator.allgather(run.rebalance_seconds),
+                   "balance_checks": run.balance_checks}
     if rank == 0:
         state = simulation.state
         np.savez(out, position=state.position, velocity=state.velocity, temperature=state.arrays["temperature"])
@@ -92,7 +95,7 @@ def worker(scene_name: str, particles: int, mode: str, out: str) -> None:
 def _launch(arguments, mode, threads, out):
     environment = dict(os.environ)
     command = [sys.executable, __file__, "--worker", mode, "--scene", arguments.scene, "--particles",
-               str(arguments.particles), "--fields", out]
+               str(arguments.particles), "--fields", out, *(["--no-rebalance"] if arguments.no_rebalance else [])]
     if threads is not None:
         environment["NUMBA_NUM_THREADS"] = str(threads)
     if mode == "parallel":
@@ -110,9 +113,12 @@ def main() -> None:
     parser.add_argument("--output", type=Path)
     parser.add_argument("--worker", choices=("serial", "parallel"))
     parser.add_argument("--fields")
+    parser.add_argument("--no-rebalance", action="store_true",
+                        help="cut the body at the reference updates alone (DistributedRun's load_balance=None)")
     arguments = parser.parse_args()
     if arguments.worker:
-        worker(arguments.scene, arguments.particles, arguments.worker, arguments.fields)
+        worker(arguments.scene, arguments.particles, arguments.worker, arguments.fields,
+               rebalance=not arguments.no_rebalance)
         return
     ways = {"one process, 1 thread": ("serial", 1), "one process, every core": ("serial", None),
             f"{arguments.ranks} processes, 1 thread each": ("parallel", 1)}

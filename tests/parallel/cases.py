@@ -1,6 +1,8 @@
 """The runs the parallel tests compare, built the same in the test process (one process) and
-in each process of an MPI job (``mpiexec -n N python cases.py CASE OUT.npz``, which runs the
-case over the processes and writes the whole body's fields from process 0)."""
+in each process of an MPI job (``mpiexec -n N python cases.py CASE OUT.npz [rebalance]``, which
+runs the case over the processes and writes the whole body's fields from process 0; with
+``rebalance``, the body is cut again every 20 steps on the work measured since the last cut,
+whatever its imbalance)."""
 
 from __future__ import annotations
 
@@ -59,12 +61,21 @@ def fields(simulation) -> dict[str, np.ndarray]:
 if __name__ == "__main__":
     from meshfree.parallel import DistributedRun, world
 
+    from meshfree.parallel import LoadBalance
+
+    class EveryCheck(LoadBalance):
+        """Cuts the body again at every check, on the costs measured again."""
+
+        def decide(self, measured, trial, balancing):
+            return "cut"
+
     case, out = sys.argv[1], sys.argv[2]
+    balance = EveryCheck(every=20) if sys.argv[3:] == ["rebalance"] else LoadBalance()
     communicator = world()
     simulation = build(case)
-    run = DistributedRun(simulation, communicator)
+    run = DistributedRun(simulation, communicator, load_balance=balance)
     run.run(CASES[case], progress=False)
     account = run.energy_account()
     if communicator.rank == 0:
         np.savez(out, **fields(simulation), energy_error=account["error"], partitions=run.partitions,
-                 processes=communicator.size)
+                 processes=communicator.size, rebalances=run.rebalances)

@@ -12,7 +12,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from meshfree.parallel import recursive_bisection
-from meshfree.parallel.partition import work_weights
+from meshfree.parallel import LoadBalance
+from meshfree.parallel.partition import imbalance, measured_costs, work_weights
 
 
 @st.composite
@@ -109,4 +110,86 @@ def test_bad_input_is_refused_naming_the_value(points, parts, message):
 def test_bad_weights_are_refused_naming_the_value(weights, message):
     with pytest.raises(ValueError) as error:
         recursive_bisection(np.random.default_rng(0).random((4, 2)), 2, weights)
+    assert message in str(error.value)
+
+
+def _work(owner, weights, time_per_weight, parts):
+    return np.bincount(owner, weights=weights * time_per_weight, minlength=parts)
+
+
+def test_a_part_measured_twice_as_slow_per_pair_is_cut_to_even_work():
+    """100 equal particles in a row, cut 50/50; the right part took twice the left's time per
+    weight (2 s against 1 s). Its particles' costs become 4/3, the left's 2/3, and the cut on
+    them gives each part the same modelled work (1.5 s) to one particle."""
+    points = np.linspace(0.0, 1.0, 100)[:, None]
+    weights = np.ones(100)
+    owner = recursive_bisection(points, 2, weights)
+    costs = measured_costs(np.ones(100), weights, owner, [1.0, 2.0])
+    np.testing.assert_allclose(costs[owner == 0], 2.0 / 3.0)
+    np.testing.assert_allclose(costs[owner == 1], 4.0 / 3.0)
+    again = recursive_bisection(points, 2, weights * costs)
+    work = _work(again, weights, np.where(owner == 1, 2.0 / 50.0, 1.0 / 50.0), 2)
+    assert abs(work[0] - work[1]) <= 2.0 / 50.0 + 1e-12, work
+
+
+@given(partitions(), st.integers(0, 2**32 - 1))
+def test_costs_measured_per_part_balance_the_work_they_model(case, seed):
+    """Each part's particles take that part's time per weight (drawn at random, 1 to 8 times
+    the others'); after the costs are measured again and the body cut on them, the modelled
+    imbalance is below the one measured, or within what the bisection's granularity allows
+    (a particle's work for each cut level). It cannot detect work that does not follow the
+    particles (a step's fixed costs), which `LoadBalance.decide` answers for at run time."""
+    points, parts = case
+    if parts < 2:
+        return
+    rng = np.random.default_rng(seed)
+    weights = rng.uniform(0.5, 2.0, points.shape[0])
+    owner = recursive_bisection(points, parts, weights)
+    per_part = rng.uniform(1.0, 8.0, parts)
+    true = per_part[owner]
+    before = _work(owner, weights, true, parts)
+    costs = measured_costs(np.ones(points.shape[0]), weights, owner, before)
+    after = _work(recursive_bisection(points, parts, weights * costs), weights, true, parts)
+    granularity = math.ceil(math.log2(parts)) * float((weights * true).max()) / after.mean()
+    assert imbalance(after) <= max(imbalance(before), granularity) + 1e-12
+
+
+def test_costs_are_kept_where_no_work_was_measured():
+    owner = np.array([0, 0, 1, 1])
+    costs = np.array([1.0, 2.0, 3.0, 4.0])
+    np.testing.assert_array_equal(measured_costs(costs, np.ones(4), owner, [0.0, 0.0]), costs)
+    np.testing.assert_array_equal(measured_costs(costs, np.ones(4), owner, [0.0, 2.0])[:2], costs[:2])
+
+
+@pytest.mark.parametrize("measured, trial, balancing, expected", [
+    (0.05, None, True, "kept"),      # below the threshold
+    (0.20, None, True, "cut"),       # past it
+    (0.20, None, False, "kept"),     # past it, but a cut was undone in this run
+    (0.08, 0.20, True, "kept"),      # the last cut lowered the imbalance: kept, whatever the threshold
+    (0.15, 0.20, True, "kept"),
+    (0.20, 0.20, True, "undone"),    # it did not lower it
+    (0.30, 0.20, True, "undone"),
+])
+def test_a_check_cuts_past_the_threshold_and_undoes_a_cut_that_did_not_help(measured, trial, balancing, expected):
+    assert LoadBalance(threshold=0.1).decide(measured, trial, balancing) == expected
+
+
+def test_imbalance_is_the_busiest_over_the_mean():
+    assert imbalance([1.0, 3.0]) == pytest.approx(0.5)
+    assert imbalance([2.0, 2.0, 2.0]) == 0.0
+    assert imbalance([0.0, 0.0]) == 0.0
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"threshold": 0.0}, "threshold must be a finite number > 0 (a fraction of the mean work, e.g. 0.1), got 0.0"),
+    ({"threshold": -0.1}, "got -0.1"),
+    ({"threshold": float("nan")}, "got nan"),
+    ({"threshold": True}, "got True"),
+    ({"threshold": "0.1"}, "got '0.1'"),
+    ({"every": 0}, "every must be an integer >= 1 (steps), got 0"),
+    ({"every": 2.5}, "got 2.5"),
+])
+def test_a_bad_load_balance_is_refused_naming_the_value(options, message):
+    with pytest.raises(ValueError) as error:
+        LoadBalance(**options)
     assert message in str(error.value)

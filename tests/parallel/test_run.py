@@ -110,6 +110,26 @@ def test_two_processes_give_the_answers_of_one_bit_for_bit(serial, case, tmp_pat
     assert float(got["energy_error"]) == pytest.approx(reference.energy_account()["error"], rel=1e-9, abs=1e-12)
 
 
+@needs_mpi
+@pytest.mark.parametrize("case", ["gas_piston", "test7"])
+def test_cutting_the_body_again_every_20_steps_keeps_the_answers_of_one(serial, case, tmp_path):
+    """`LoadBalance`'s rebalance, made at every check (``cases.py CASE OUT rebalance``: 57 cuts
+    in the gas piston, whose steel and air parts differ in work, and 24 in test 7, between its
+    reference updates): each gathers the whole body and cuts it on the costs measured again,
+    and the run still gives one process's fields bit for bit."""
+    out = tmp_path / "fields.npz"
+    result = _mpi(2, HERE / "cases.py", case, out, "rebalance")
+    assert result.returncode == 0, result.stderr[-3000:]
+    got = dict(np.load(out))
+    _assert_same_fields(serial[case][1], got)
+    assert int(got["rebalances"]) >= 10
+
+
+def test_a_load_balance_that_is_not_one_is_refused_by_name():
+    with pytest.raises(TypeError, match=r"load_balance must be a meshfree.parallel.LoadBalance or None, got 0.1"):
+        DistributedRun(cases.build("test7"), SingleProcess(), load_balance=0.1)
+
+
 def _run_scene(tmp_path, name, ranks, *options):
     command = ["-m", "meshfree.cli", "run", SCENES / "taylor_test7.toml", "--set", "body.particles=8", "--quiet",
                "--output", tmp_path / name, *options]

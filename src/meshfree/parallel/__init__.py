@@ -10,10 +10,10 @@ nor the run's loops."""
 from .communicator import CommunicationFailed, Communicator, MPICommunicator, SingleProcess, world
 
 __all__ = ["CommunicationFailed", "Communicator", "MPICommunicator", "SingleProcess", "world", "recursive_bisection",
-           "DistributedRun", "PartOfBody", "admission_problems"]
+           "DistributedRun", "PartOfBody", "admission_problems", "LoadBalance"]
 
-_LAZY = {"recursive_bisection": "partition", "DistributedRun": "run", "PartOfBody": "run",
-         "admission_problems": "run"}
+_LAZY = {"recursive_bisection": "partition", "LoadBalance": "partition", "DistributedRun": "run",
+         "PartOfBody": "run", "admission_problems": "run"}
 
 
 def __getattr__(name):

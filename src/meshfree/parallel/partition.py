@@ -7,13 +7,83 @@ and each set is cut again the same way until there is one set per process (Berge
 process must borrow from its neighbours (its halo, `meshfree.parallel.halo`) lie on the faces
 of its box only. The cut is made on the reference positions of the variational solid, whose
 pairs stay fixed until the next reference update.
+
+Each particle's weight is its pairs times a cost per pair, one at first. Where the parts'
+measured work drifts apart by more than `LoadBalance`'s threshold (a part whose material
+update or boundary costs more per pair: the steel of a gas piston beside its air, a plastic
+face beside an elastic rod), each particle's cost is scaled by its part's measured time per
+weight (`measured_costs`) and the body is cut again.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from attrs import field, frozen
 
-__all__ = ["recursive_bisection", "work_weights"]
+__all__ = ["recursive_bisection", "work_weights", "measured_costs", "imbalance", "LoadBalance"]
+
+
+def _positive_fraction(instance, attribute, value):
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value) and value > 0.0):
+        raise ValueError(f"{attribute.name} must be a finite number > 0 (a fraction of the mean work, e.g. 0.1), "
+                         f"got {value!r}")
+
+
+def _steps(instance, attribute, value):
+    if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1):
+        raise ValueError(f"{attribute.name} must be an integer >= 1 (steps), got {value!r}")
+
+
+@frozen(kw_only=True)
+class LoadBalance:
+    """When a run over processes cuts its body again between reference updates (module
+    docstring). Every ``every`` steps (and at least ``every`` steps after the last cut) the
+    processes' own work since the last cut is compared: where the busiest did more than
+    ``1 + threshold`` times the mean (`imbalance`), the particles' costs are measured again and
+    the body is cut. A cut gathers the whole body and makes the parts again, as at a reference
+    update, so the answers stay one process's, bit for bit."""
+
+    threshold: float = field(default=0.1, validator=_positive_fraction)
+    every: int = field(default=100, validator=_steps)
+
+    def decide(self, measured: float, trial: float | None, balancing: bool) -> str:
+        """What a check of the work does, at ``measured`` `imbalance` since the last cut:
+        "undone" where the last cut was a rebalance made at imbalance ``trial`` and did not
+        lower it (the work did not follow the particles: a step's fixed costs, the same on
+        every process however few its particles, outweighed theirs; no rebalance follows in
+        the run), "cut" past the threshold while rebalances are still made (``balancing``),
+        else "kept"."""
+        if trial is not None and not measured < trial:
+            return "undone"
+        if trial is None and balancing and measured > self.threshold:
+            return "cut"
+        return "kept"
+
+
+def imbalance(seconds) -> float:
+    """How much more the busiest process worked than the mean: max / mean - 1 (0 when none
+    worked)."""
+    seconds = np.asarray(seconds, dtype=np.float64)
+    mean = float(seconds.mean())
+    return float(seconds.max()) / mean - 1.0 if mean > 0.0 else 0.0
+
+
+def measured_costs(cost, weights, owner, seconds) -> np.ndarray:
+    """Each particle's cost per pair after its part's measured work: ``cost`` times its part
+    q's time per weight, ``seconds[q] / W_q`` with ``W_q`` the sum of ``weights`` (pairs times
+    ``cost``, the weights of the last cut) over q's particles, over the body's mean time per
+    weight. A cut on pairs times these costs gives each part the measured work it would have
+    had, had every particle cost what its part's did; parts that did no measured work keep
+    their costs."""
+    cost, weights = np.asarray(cost, dtype=np.float64), np.asarray(weights, dtype=np.float64)
+    seconds = np.asarray(seconds, dtype=np.float64)
+    held = np.bincount(owner, weights=weights, minlength=seconds.size)
+    if not (seconds.sum() > 0.0 and held.sum() > 0.0):
+        return cost.copy()
+    per_weight = np.divide(seconds, held, out=np.zeros_like(seconds), where=held > 0.0)
+    mean = seconds.sum() / held.sum()
+    scale = np.where((seconds > 0.0) & (held > 0.0), per_weight / mean, 1.0)
+    return cost * scale[owner]
 
 
 def recursive_bisection(points, parts: int, weights=None) -> np.ndarray:

@@ -10,7 +10,9 @@ parts are gathered into the whole body, every process makes the update on it, ea
 the rows of one block of particles of the new pairs, which are then joined on every process
 (`meshfree.formulations.reference.reference_pairs`'s ``communicator``), and the body is cut
 again, each particle weighed by its pairs in the new reference (its work a step,
-`meshfree.parallel.partition.work_weights`). The step's sums are those of one process, in
+`meshfree.parallel.partition.work_weights`) times its cost per pair. Between updates, where
+the processes' measured work drifts apart past a threshold, the costs are measured again and
+the body is cut again the same way (`meshfree.parallel.partition.LoadBalance`). The step's sums are those of one process, in
 the same order: a run on any number of processes gives one process's answers bit for bit
 (the energy account's sums over the particles alone are added in another order, to
 round-off).
@@ -38,7 +40,7 @@ from ..simulation import (ConfigurationError, SimulationUnstable, _copy_checking
                           _progress_bar, _thread_pools, first_checkpoint, following_checkpoint)
 from .communicator import Communicator, world
 from .halo import HaloExchange, PairJoins, build_halo
-from .partition import recursive_bisection, work_weights
+from .partition import LoadBalance, imbalance, measured_costs, recursive_bisection, work_weights
 from .solid import PARTICLE_FIELDS, local_state, local_workspace
 
 __all__ = ["DistributedRun", "admission_problems"]
@@ -76,17 +78,33 @@ def _share_cores(communicator) -> None:
 class DistributedRun:
     """Run ``simulation`` (built the same on every process) over the processes of
     ``communicator`` (default `world`): module docstring. ``partitions`` counts the cuts made
-    (the first, and one per reference update)."""
+    (the first, one per reference update and one per rebalance). ``load_balance`` says when the
+    body is cut again between updates, on the processes' measured work (`LoadBalance`; None:
+    only at the updates)."""
 
-    def __init__(self, simulation, communicator: Communicator | None = None):
+    def __init__(self, simulation, communicator: Communicator | None = None, *,
+                 load_balance: LoadBalance | None = LoadBalance()):
         problems = admission_problems(simulation)
         if problems:
             raise ConfigurationError("this simulation cannot run over several processes:\n  - "
                                      + "\n  - ".join(problems))
+        if load_balance is not None and not isinstance(load_balance, LoadBalance):
+            raise TypeError(f"load_balance must be a meshfree.parallel.LoadBalance or None, got {load_balance!r}")
         self.simulation = simulation
         self.communicator = world() if communicator is None else communicator
+        self.load_balance = load_balance
         _share_cores(self.communicator)
         self.partitions = 0
+        #: The cuts made between updates on the measured work (`LoadBalance`), and each check of
+        #: the work: (step, `imbalance` of the processes' own work since the last cut, what it
+        #: did: "kept" the parts, "cut" them again, or "undone" the last cut, `_balance`).
+        self.rebalances, self.balance_checks = 0, []
+        #: Each particle's cost per pair (`meshfree.parallel.partition.measured_costs`): ones
+        #: until a rebalance; the same on every process.
+        self.particle_costs = np.ones(simulation.workspace.real_count)
+        # The last rebalance until the next check judges it (the imbalance that made it, the
+        # costs before it), and whether rebalances are still made (`_balance`).
+        self._trial, self._balancing = None, True
         #: Wall time [s] of the run in the whole body's reference updates (gather, update, cut).
         self.update_seconds = 0.0
         #: The gathers of the whole body made (updates, observers, checkpoints, the end) and
@@ -95,6 +113,8 @@ class DistributedRun:
         #: Wall time [s] of this process's steps without its time in the communicator: its own
         #: work, which the parts' weights balance (`_cut`).
         self.computing_seconds = 0.0
+        #: Wall time [s] of the run in its rebalances (gather and cut).
+        self.rebalance_seconds = 0.0
         self._cut()
 
     # ------------------------------------------------------------------ parts
@@ -104,8 +124,10 @@ class DistributedRun:
         the work of a step changes where the pairs change, at the updates, where the body is
         cut again."""
         whole, communicator = self.simulation.workspace, self.communicator
-        owner = recursive_bisection(whole.reference_position, communicator.size,
-                                    work_weights(whole.row_bounds, whole.transpose_bounds))
+        weights = work_weights(whole.row_bounds, whole.transpose_bounds) * self.particle_costs
+        owner = recursive_bisection(whole.reference_position, communicator.size, weights)
+        self._owner, self._weights = owner, weights
+        self._computing_at_cut, self._step_at_cut = self.computing_seconds, self.simulation.state.step
         self.halo = build_halo(PairJoins.of(whole), owner, communicator)
         self.state = local_state(self.simulation.state, self.halo)
         first = communicator.rank == 0  # the accounts so far are the whole's: one process carries them
@@ -179,9 +201,41 @@ class DistributedRun:
             whole.update_reference(self.simulation.state)
         finally:
             whole.update_communicator = None
+        self._trial = None  # (the new pairs change the work: the last rebalance is not judged)
         self._cut()
         self.workspace.exchange.seconds = exchanged
         self.update_seconds += clock.perf_counter() - start
+
+    def _balance_due(self) -> bool:
+        """Whether this step checks the work (the same on every process)."""
+        balance, step = self.load_balance, self.state.step
+        return (balance is not None and self.communicator.size > 1 and (self._balancing or self._trial is not None)
+                and step % balance.every == 0 and step - self._step_at_cut >= balance.every)
+
+    def _balance(self) -> bool:
+        """Compare the processes' own work since the last cut and do what `LoadBalance.decide`
+        says: cut the body again on the particles' costs measured again, or undo the last such
+        cut (its costs restored, the body cut again, no rebalance after). Whether it cut."""
+        start = clock.perf_counter()
+        seconds = self.communicator.allgather(self.computing_seconds - self._computing_at_cut)
+        measured = imbalance(seconds)
+        trial, self._trial = self._trial, None
+        action = self.load_balance.decide(measured, None if trial is None else trial[0], self._balancing)
+        if action == "undone":
+            self.particle_costs, self._balancing = trial[1], False
+        elif action == "cut":
+            self._trial = (measured, self.particle_costs)
+            self.particle_costs = measured_costs(self.particle_costs, self._weights, self._owner, seconds)
+        self.balance_checks.append((int(self.state.step), measured, action))
+        if action == "kept":
+            return False
+        exchanged = self.workspace.exchange.seconds
+        self.gather()
+        self._cut()
+        self.workspace.exchange.seconds = exchanged
+        self.rebalances += 1
+        self.rebalance_seconds += clock.perf_counter() - start
+        return True
 
     @property
     def exchange_seconds(self) -> float:
@@ -322,6 +376,8 @@ class DistributedRun:
                 last_good, spare = spare, last_good
                 if part.update_requested:
                     self._update_reference()
+                    last_good, spare, energy_checked = self.state.copy(), self.state.copy(), None
+                elif self._balance_due() and self._balance():
                     last_good, spare, energy_checked = self.state.copy(), self.state.copy(), None
                 taken += 1
                 for callback in totals_readers:
