@@ -111,18 +111,23 @@ def test_two_processes_give_the_answers_of_one_bit_for_bit(serial, case, tmp_pat
 
 
 @needs_mpi
-@pytest.mark.parametrize("case", ["gas_piston", "test7"])
-def test_cutting_the_body_again_every_20_steps_keeps_the_answers_of_one(serial, case, tmp_path):
+@pytest.mark.parametrize("processes, case, cuts", [
+    (2, "gas_piston", 50), (2, "test7", 20),
+    # (a part of the 3-D rod, or of either rod of the rod-on-rod test, changes hands again and again)
+    pytest.param(3, "test7_3d", 10, marks=pytest.mark.validation),
+    pytest.param(3, "rod_on_rod", 10, marks=pytest.mark.validation)])
+def test_cutting_the_body_again_every_20_steps_keeps_the_answers_of_one(serial, processes, case, cuts, tmp_path):
     """`LoadBalance`'s rebalance, made at every check (``cases.py CASE OUT rebalance``: 57 cuts
-    in the gas piston, whose steel and air parts differ in work, and 24 in test 7, between its
-    reference updates): each gathers the whole body and cuts it on the costs measured again,
-    and the run still gives one process's fields bit for bit."""
+    in the gas piston, whose steel and air parts differ in work, 24 in test 7 between its
+    reference updates, 11 and 12 in the 3-D cases on 3 processes): each gathers the whole body
+    and cuts it on the costs measured again, and the run still gives one process's fields bit
+    for bit."""
     out = tmp_path / "fields.npz"
-    result = _mpi(2, HERE / "cases.py", case, out, "rebalance")
+    result = _mpi(processes, HERE / "cases.py", case, out, "rebalance")
     assert result.returncode == 0, result.stderr[-3000:]
     got = dict(np.load(out))
     _assert_same_fields(serial[case][1], got)
-    assert int(got["rebalances"]) >= 10
+    assert int(got["rebalances"]) >= cuts
 
 
 def test_a_load_balance_that_is_not_one_is_refused_by_name():
@@ -265,3 +270,4 @@ def test_bodies_in_contact_on_three_processes_give_the_answers_of_one(serial, ca
     got = dict(np.load(out))
     _assert_same_fields(serial[case][1], got)
     assert int(got["processes"]) == 3
+
