@@ -414,13 +414,15 @@ def _run(arguments) -> int:
     stop = scene.stop_when()
     _start(simulation, checkpoint, outputs, end_time, output, stop_when=stop, writer=writer)
     start = time.perf_counter()
+    shared = {}
     try:
         if communicator.size > 1:
             from .parallel import DistributedRun
 
-            DistributedRun(simulation, communicator).run(end_time, progress=not arguments.quiet,
-                                                         callbacks=outputs if writer else [], stop_when=stop,
-                                                         **_checkpointing(arguments, output, recorded))
+            run = DistributedRun(simulation, communicator)
+            run.run(end_time, progress=not arguments.quiet, callbacks=outputs if writer else [], stop_when=stop,
+                    **_checkpointing(arguments, output, recorded))
+            shared = {"parallel": run.work_report()}
         else:
             simulation.run(end_time, progress=not arguments.quiet, callbacks=outputs, stop_when=stop,
                            **_checkpointing(arguments, output, recorded))
@@ -440,11 +442,14 @@ def _run(arguments) -> int:
                "end_time": state.time, "stop_reason": stop.reason if stop is not None and state.time < end_time
                else f"end time {end_time:g} s reached", "wall_seconds": wall,
                "restarted_from_step": None if checkpoint is None else checkpoint.step, "processes": communicator.size,
-               **accounts(simulation)}
+               **shared, **accounts(simulation)}
     (output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     state.save(output / "final_state.npz")
     print(f"{scene_path.name}: {state.particle_count} particles, {state.step} steps to t = {state.time:.6g} s in "
           f"{wall:.1f} s; energy error {100 * summary['energy_error']:+.3f} %")
+    if shared:
+        print(f"on {communicator.size} processes: own work imbalance {shared['parallel']['imbalance']:.3f} "
+              f"(the busiest over the mean, less one), {shared['parallel']['rebalances']} rebalances")
     for warning in summary["warnings"]:
         print(f"warning: {warning}")
     print(f"wrote {output / 'summary.json'}, {output / 'final_state.npz'}" + (f", {output / 'vtk'}" if outputs else ""))

@@ -154,6 +154,13 @@ def test_meshfree_run_on_two_processes_writes_the_outputs_of_one(tmp_path):
     one, two = (json.loads((tmp_path / name / "summary.json").read_text()) for name in ("one", "two"))
     assert (two["processes"], two["steps"], two["stop_reason"]) == (2, one["steps"], one["stop_reason"])
     assert two["energy_error"] == one["energy_error"]
+    # How the run was shared: the first cut and one per reference update (this run makes
+    # some), and each process's own work; one process's summary has none of it.
+    shared = two["parallel"]
+    assert "parallel" not in one and shared["partitions"] >= 2
+    assert len(shared["own_work_seconds"]) == 2 and min(shared["own_work_seconds"]) > 0.0
+    assert shared["imbalance"] == pytest.approx(max(shared["own_work_seconds"]) / np.mean(shared["own_work_seconds"])
+                                                - 1.0)
     _assert_same_fields(dict(np.load(tmp_path / "one" / "final_state.npz")),
                         dict(np.load(tmp_path / "two" / "final_state.npz")))
     files = sorted(path.name for path in (tmp_path / "one" / "vtk").iterdir())
@@ -229,7 +236,7 @@ def test_the_main_job_on_four_processes_gives_the_summary_of_one(tmp_path):
                         dict(np.load(tmp_path / "four" / "final_state.npz")))
     one, four = (json.loads((tmp_path / name / "summary.json").read_text()) for name in ("one", "four"))
     assert four["processes"] == 4
-    timing = {"wall_seconds", "particle_steps_per_second", "processes", "axial_momentum"}
+    timing = {"wall_seconds", "particle_steps_per_second", "processes", "axial_momentum", "parallel"}
     assert {key: value for key, value in four.items() if key not in timing} == \
         {key: value for key, value in one.items() if key not in timing}
     assert four["axial_momentum"]["relative_mismatch"] == pytest.approx(one["axial_momentum"]["relative_mismatch"],

@@ -237,6 +237,16 @@ class DistributedRun:
         self.rebalance_seconds += clock.perf_counter() - start
         return True
 
+    def work_report(self) -> dict:
+        """How the run was shared (collective: every process calls it, and gets the same):
+        the cuts made (``partitions``, of which ``rebalances`` on the measured work), each
+        process's own work [s] (`computing_seconds`, rank order), its `imbalance`, and each
+        process's time in the communicator [s], waits included."""
+        work = self.communicator.allgather(self.computing_seconds)
+        return {"partitions": self.partitions, "rebalances": self.rebalances, "own_work_seconds": work,
+                "imbalance": imbalance(work), "communicator_seconds": self.communicator.allgather(
+                    self.communicator.seconds)}
+
     @property
     def exchange_seconds(self) -> float:
         """Wall time [s] of the run in halo exchanges (packing, sending, waiting, unpacking)."""

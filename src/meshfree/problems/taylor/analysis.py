@@ -304,6 +304,8 @@ def run(*, end_time: float | None = None, maximum_time: float = 200e-6, progress
         summary["drift_time_us"] = drift_time * 1e6
         summary["energy_error_after_drift"] = simulation.energy_account()["error"]
     summary.update(reference_update_report(simulation))
+    if runner is not simulation:  # how the run was shared, to its last step (the drift's too)
+        summary["parallel"] = runner.work_report()
     if "damage" in state:
         summary["failed_particles"] = int(np.count_nonzero(state.damage >= 1.0))
     summary.update(centre_lift(history))
