@@ -12,10 +12,10 @@ the rows of one block of particles of the new pairs, which are then joined on ev
 again, each particle weighed by its pairs in the new reference (its work a step,
 `meshfree.parallel.partition.work_weights`) times its cost per pair. Between updates, where
 the processes' measured work drifts apart past a threshold, the costs are measured again and
-the body is cut again the same way (`meshfree.parallel.partition.LoadBalance`). The step's sums are those of one process, in
-the same order: a run on any number of processes gives one process's answers bit for bit
-(the energy account's sums over the particles alone are added in another order, to
-round-off).
+the body is cut again the same way (`meshfree.parallel.partition.LoadBalance`). The step's
+sums are those of one process, in the same order: a run on any number of processes gives one
+process's answers bit for bit (the energy account's sums over the particles alone are added
+in another order, to round-off).
 
 What this leaves for later, measured in docs/parallel.md: the whole body's state is held on
 every process, and the rest of its update (the transposed pairs, the force on the new basis,
@@ -122,7 +122,8 @@ class DistributedRun:
         """The parts of the whole body as it is now (at time 0, or just after an update), each
         particle weighed by its pairs (`work_weights`), so that the parts' steps take as long:
         the work of a step changes where the pairs change, at the updates, where the body is
-        cut again."""
+        cut again; and between them where the measured work drifts apart (`_balance`), on
+        each particle's measured cost per pair."""
         whole, communicator = self.simulation.workspace, self.communicator
         weights = work_weights(whole.row_bounds, whole.transpose_bounds) * self.particle_costs
         owner = recursive_bisection(whole.reference_position, communicator.size, weights)
@@ -390,6 +391,10 @@ class DistributedRun:
                 elif self._balance_due() and self._balance():
                     last_good, spare, energy_checked = self.state.copy(), self.state.copy(), None
                 taken += 1
+                if taken == 1:
+                    # The work is compared from the end of a run's first step: that step may load
+                    # or compile loops, on one process and not another.
+                    self._computing_at_cut = self.computing_seconds
                 for callback in totals_readers:
                     callback(body)
                 if observed and communicator.any(any(_observes(callback, self.state) for callback in callbacks)):
