@@ -118,7 +118,7 @@ def test_two_processes_give_the_answers_of_one_bit_for_bit(serial, case, tmp_pat
     pytest.param(3, "rod_on_rod", 10, marks=pytest.mark.validation)])
 def test_cutting_the_body_again_every_20_steps_keeps_the_answers_of_one(serial, processes, case, cuts, tmp_path):
     """`LoadBalance`'s rebalance, made at every check (``cases.py CASE OUT rebalance``: 57 cuts
-    in the gas piston, whose steel and air parts differ in work, 24 in test 7 between its
+    in the gas piston, whose two parts differ in work, 24 in test 7 between its
     reference updates, 11 and 12 in the 3-D cases on 3 processes): each gathers the whole body
     and cuts it on the costs measured again, and the run still gives one process's fields bit
     for bit."""

@@ -10,8 +10,8 @@ pairs stay fixed until the next reference update.
 
 Each particle's weight is its pairs times a cost per pair, one at first. Where the parts'
 measured work drifts apart by more than `LoadBalance`'s threshold (a part whose material
-update or boundary costs more per pair: the steel of a gas piston beside its air, a plastic
-face beside an elastic rod), each particle's cost is scaled by its part's measured time per
+update or boundary costs more per pair: a body of a costly material beside one of a cheap
+material, a plastic face beside an elastic rod), each particle's cost is scaled by its part's measured time per
 weight (`measured_costs`) and the body is cut again.
 """
 
