@@ -59,9 +59,7 @@ def fields(simulation) -> dict[str, np.ndarray]:
 
 
 if __name__ == "__main__":
-    from meshfree.parallel import DistributedRun, world
-
-    from meshfree.parallel import LoadBalance
+    from meshfree.parallel import DistributedRun, LoadBalance, world
 
     class EveryCheck(LoadBalance):
         """Cuts the body again at every check, on the costs measured again."""

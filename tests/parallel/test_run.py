@@ -172,8 +172,9 @@ def test_meshfree_run_on_two_processes_writes_the_outputs_of_one(tmp_path):
 @needs_mpi
 def test_a_killed_process_ends_the_job_and_the_checkpoints_restart_on_any_count(tmp_path):
     """One process of a 2-process run is killed after its second checkpoint: the job ends with
-    a message that says a process died, the checkpoints read back (their checksums hold), and a restart from the last
-    one on 1 and on 3 processes ends bit for bit where the uninterrupted run ends."""
+    a message that says a process died, the checkpoints read back (their checksums hold), and
+    a restart from the last one on 1 and on 3 processes ends bit for bit where the
+    uninterrupted run ends."""
     from meshfree import checkpoints
 
     options = ("--checkpoint-every", "5e-6")
