@@ -124,6 +124,7 @@ class DistributedRun:
         the work of a step changes where the pairs change, at the updates, where the body is
         cut again; and between them where the measured work drifts apart (`_balance`), on
         each particle's measured cost per pair."""
+        exchanged = self.exchange_seconds if self.partitions else 0.0  # (the run's, across its cuts)
         whole, communicator = self.simulation.workspace, self.communicator
         weights = work_weights(whole.row_bounds, whole.transpose_bounds) * self.particle_costs
         owner = recursive_bisection(whole.reference_position, communicator.size, weights)
@@ -140,6 +141,7 @@ class DistributedRun:
             force = whole.boundary_force
             self.workspace.boundary_force = force.copy() if first else np.zeros_like(force)
         self.workspace.exchange = HaloExchange(self.halo, self.state)
+        self.workspace.exchange.seconds = exchanged
         self.partitions += 1
 
     def gather(self, workspace: bool = True) -> None:
@@ -191,7 +193,6 @@ class DistributedRun:
 
     def _update_reference(self) -> None:
         start = clock.perf_counter()
-        exchanged = self.workspace.exchange.seconds
         self.gather()
         whole = self.simulation.workspace
         # Every process makes the whole body's update, each building one block of the new
@@ -204,7 +205,6 @@ class DistributedRun:
             whole.update_communicator = None
         self._trial = None  # (the new pairs change the work: the last rebalance is not judged)
         self._cut()
-        self.workspace.exchange.seconds = exchanged
         self.update_seconds += clock.perf_counter() - start
 
     def _balance_due(self) -> bool:
@@ -230,10 +230,8 @@ class DistributedRun:
         self.balance_checks.append((int(self.state.step), measured, action))
         if action == "kept":
             return False
-        exchanged = self.workspace.exchange.seconds
         self.gather()
         self._cut()
-        self.workspace.exchange.seconds = exchanged
         self.rebalances += 1
         self.rebalance_seconds += clock.perf_counter() - start
         return True
