@@ -4,13 +4,15 @@ particles whose support cannot carry a basis."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 import meshfree as mf
 from meshfree.basis import IllConditionedMomentMatrix
 from meshfree.boundaries import MirrorPlane
-from meshfree.formulations.reference import part_tables, reference_pairs
+from meshfree.formulations.reference import BlockPairs, part_tables, reference_pairs
 from meshfree.setups import box_lattice
 
 from ..parallel.threads import together
@@ -118,11 +120,12 @@ def test_the_operator_stiffness_scales_as_one_over_h():
 
 @pytest.mark.parametrize("size", [1, 2, 3, 5])
 def test_processes_that_share_the_rows_build_one_process_s_structure_bit_for_bit(size):
-    """Each process builds one block of rows and the blocks are joined: with an anvil's
-    images, a symmetry axis and two particles that cannot carry the basis (one in the first
-    block, one in the last, so that the detachment is agreed by every process), every array is
-    the one a single process builds, and without ``detach`` every process raises the error
-    naming both particles."""
+    """Each process builds one block of rows and gets their transposed rows from every block:
+    with an anvil's images, a symmetry axis and two particles that cannot carry the basis (one
+    in the first block, one in the last, so that the detachment is agreed by every process),
+    every particle's array on every process and the blocks joined are the arrays a single
+    process builds, each process's block is that block of them (`BlockPairs.of_whole`), and
+    without ``detach`` every process raises the error naming both particles."""
     points, volumes, h = _block()
     bottom, axis_row = points[:, 1] == 0.0, points[:, 0] == 0.0
     points = np.vstack([[[-30e-3, 30e-3]], points, [[20e-3, 20e-3]]])
@@ -131,12 +134,26 @@ def test_processes_that_share_the_rows_build_one_process_s_structure_bit_for_bit
     planes = [MirrorPlane(axis=0, position=0.0, on_plane=np.concatenate([[False], axis_row, [False]])),
               MirrorPlane(axis=1, position=0.0, on_plane=on_plane, covered=on_plane)]
     alone = reference_pairs(points, volumes, h, PLANAR, BASIS, planes, detach=True)
-    shared = together(size, lambda c: reference_pairs(points, volumes, h, PLANAR, BASIS, planes, detach=True,
-                                                       communicator=c))
-    for pairs in shared:
-        assert not isinstance(pairs, Exception), pairs
+
+    def build(communicator):
+        pairs = reference_pairs(points, volumes, h, PLANAR, BASIS, planes, detach=True, communicator=communicator)
+        return pairs, (pairs["pair_block"].joined(communicator) if size > 1 else {})
+
+    whole = {name: value for name, value in alone.items() if value is not None}
+    for result in together(size, build):
+        assert not isinstance(result, Exception), result
+        pairs, joined = result
         assert pairs.keys() == alone.keys()
-        for name, value in alone.items():
+        block = pairs["pair_block"]
+        if size > 1:
+            pairs = {**{name: value for name, value in pairs.items() if value is not None}, **joined}
+            expected = BlockPairs.of_whole(SimpleNamespace(**alone), block.first, block.stop)
+            for name in ("row_bounds", "neighbour", "pair_weights", "transpose_bounds", "transpose_owner",
+                         "transpose_weights"):
+                assert np.array_equal(getattr(block, name), getattr(expected, name)), name
+        else:
+            assert block is None
+        for name, value in whole.items():
             assert pairs[name].dtype == value.dtype and np.array_equal(pairs[name], value), name
     assert list(np.flatnonzero(~alone["attached"])) == [0, len(points) - 1]
     raised = together(size, lambda c: reference_pairs(points, volumes, h, PLANAR, BASIS, planes, communicator=c))

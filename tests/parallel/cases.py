@@ -53,9 +53,16 @@ def build(case: str):
     return build_scene(document, name=name).simulation
 
 
+#: The workspace's arrays compared besides the state's fields: the reference's pairs (which a
+#: run over processes holds in blocks and joins at its end) and the updates' energy jumps.
+WORKSPACE_FIELDS = ("deformation_gradient", "row_bounds", "neighbour", "pair_weights", "transpose_bounds",
+                    "transpose_owner", "transpose_weights", "operator_stiffness", "reference_energy_jump")
+
+
 def fields(simulation) -> dict[str, np.ndarray]:
-    """The state's fields and the deformation gradient since the reference."""
-    return {**simulation.state.arrays, "deformation_gradient": simulation.workspace.deformation_gradient}
+    """The state's fields and the workspace's `WORKSPACE_FIELDS`."""
+    workspace = simulation.workspace
+    return {**simulation.state.arrays, **{name: np.asarray(getattr(workspace, name)) for name in WORKSPACE_FIELDS}}
 
 
 if __name__ == "__main__":

@@ -15,10 +15,13 @@ from meshfree.boundaries import Boundary
 from meshfree.formulations.variational import SolidWorkspace
 from meshfree.parallel import DistributedRun, SingleProcess, admission_problems, recursive_bisection
 from meshfree.parallel import halo as halo_module
-from meshfree.parallel.halo import HaloExchange, PairJoins, all_halos
+from meshfree.formulations.reference import BlockPairs, row_block
+from meshfree.parallel.halo import HaloExchange, PairJoins, all_halos, build_halo
 from meshfree.parallel.solid import PAIR_FIELDS, PARTICLE_FIELDS, HaloTooThin, local_state, local_workspace
 from meshfree.problems import taylor
 from meshfree.simulation import ConfigurationError
+
+from .threads import together
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +77,42 @@ def test_the_rows_of_a_part_are_the_whole_bodys_in_their_order(rod, parts):
                 np.testing.assert_array_equal(weights, whole_weights)
             else:
                 assert owners.size == 0
+
+
+@pytest.mark.parametrize("processes", [2, 3])
+def test_a_part_cut_from_the_blocks_of_the_pairs_is_the_part_cut_from_the_whole_body(rod, processes):
+    """Each process (a thread here) holding one block of the pairs (`BlockPairs`), as a run
+    does after an update: the halo found through every block (`build_halo`) and the part's rows
+    asked of the blocks that hold them (`local_workspace` with ``pairs``) are the halo and the
+    rows that one process finds and cuts from the whole body's pairs (`all_halos`, and
+    `local_workspace` without ``pairs``, checked against the whole's rows above). The parts are
+    slabs of the rod and the blocks runs of the particle order, so that many rows of a part
+    come from other processes' blocks (more than a quarter of the particles' count in all). It cannot see a fault that the one-process cut shares."""
+    whole = rod.workspace
+    owner, halos = _parts(rod, processes)
+
+    def cut(communicator):
+        block = BlockPairs.of_whole(whole, *row_block(whole.real_count, communicator))
+        halo = build_halo(block, owner, communicator)
+        return block, halo, local_workspace(whole, halo, communicator, removed_energy={}, pairs=block,
+                                            constraint_impulse=np.zeros_like(whole.constraint_impulse))
+
+    elsewhere = 0
+    for rank, result in enumerate(together(processes, cut)):
+        assert not isinstance(result, Exception), result
+        block, halo, part = result
+        expected = halos[rank]
+        for name in ("particles", "owned_count", "full_rows"):
+            assert np.array_equal(getattr(halo, name), getattr(expected, name)), name
+        for plan in ("send", "receive"):
+            got, wanted = getattr(halo, plan), getattr(expected, plan)
+            assert got.keys() == wanted.keys() and all(np.array_equal(got[q], wanted[q]) for q in wanted), plan
+        one_process = _cut(rod, expected)
+        for name in PAIR_FIELDS:
+            assert np.array_equal(getattr(part, name), getattr(one_process, name)), name
+        rows = halo.particles[:halo.full_rows]
+        elsewhere += int(np.count_nonzero((rows < block.first) | (rows >= block.stop)))
+    assert elsewhere > whole.real_count // 4
 
 
 @pytest.mark.parametrize("parts", [2, 4])

@@ -65,6 +65,29 @@ def test_the_driver_on_one_process_gives_the_answers_of_simulation_run(serial):
     assert run.energy_account() == pytest.approx(reference.energy_account(), rel=1e-12)
 
 
+def test_the_whole_body_s_pairs_are_not_held_during_a_run_and_are_given_back_after_it():
+    """From the first step to the end of a run, the whole simulation holds none of the pairs'
+    arrays (each process holds its block, `DistributedRun.pairs`); after a run that raised, as
+    after one that ended, they are the whole body's again (after one that ended, equal to
+    `Simulation.run`'s: the test above and the MPI runs compare them)."""
+    simulation = cases.build("test7")
+    run = DistributedRun(simulation, SingleProcess())
+    held = []
+
+    def criterion(body):
+        held.append([getattr(simulation.workspace, name) is not None for name in
+                     ("neighbour", "pair_weights", "transpose_owner", "transpose_weights")])
+        if len(held) == 200:
+            raise RuntimeError("stopped by the test")
+        return False
+
+    with pytest.raises(RuntimeError, match="stopped by the test"):
+        run.run(cases.CASES["test7"], progress=False, stop_when=criterion)
+    assert len(held) == 200 and not np.any(held) and simulation.workspace.reference_updates
+    for name in ("neighbour", "pair_weights", "transpose_owner", "transpose_weights"):
+        assert np.array_equal(getattr(simulation.workspace, name), getattr(run.pairs, name)), name
+
+
 def test_blas_runs_on_one_thread_while_a_part_runs():
     """As `Simulation.run` does: OpenBLAS's threads, started by a stop criterion's dot product
     of a part of more than 10 000 particles, spin on the cores after it and stalled the

@@ -1,6 +1,6 @@
 """Processes as threads of the test process: the collective calls of
 `meshfree.parallel.communicator.Communicator` that a component makes together with the other
-processes (``allgather``, ``gather_rows``, ``gather_columns``), for tests without MPI."""
+processes (``allgather``, ``alltoall``, ``alltoall_columns``, ``gather_rows``, ``gather_columns``), for tests without MPI."""
 
 from __future__ import annotations
 
@@ -21,6 +21,14 @@ class Threads:
         gathered = list(self._board)
         self._barrier.wait()
         return gathered
+
+    def alltoall(self, values):
+        return [sent[self.rank] for sent in self.allgather(list(values))]
+
+    def alltoall_columns(self, columns, counts):
+        sent = self.alltoall([columns[..., start:start + count] for start, count in
+                              zip(np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)])
+        return np.concatenate([np.array(part) for part in sent], axis=-1), np.array([part.shape[-1] for part in sent])
 
     def gather_rows(self, rows):
         return np.concatenate(self.allgather(np.array(rows, dtype=np.float64)), axis=0)

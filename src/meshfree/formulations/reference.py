@@ -31,13 +31,14 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from attrs import field, frozen
 
 from ..basis import IllConditionedMomentMatrix
 from ..boundaries import MirrorPlane
 from ..neighbors import NeighborList, find_neighbors
 
 __all__ = ["MirrorPlane", "PARTS", "MAX_PLANES", "part_count", "part_tables", "reference_pairs",
-           "HOURGLASS_REGULARISATION"]
+           "HOURGLASS_REGULARISATION", "BlockPairs", "row_blocks"]
 
 #: Pair parts of a row with up to two planes: direct, images across plane 0, across plane 1,
 #: across both.
@@ -159,11 +160,16 @@ def reference_pairs(position, volume, smoothing_length, geometry, basis, planes,
 
     ``communicator`` (default None: this process alone), the processes that build the
     structure together, each holding the whole cloud (`meshfree.parallel.communicator`, or
-    any object with ``rank``, ``size``, ``allgather`` and ``gather_columns``): each searches,
-    builds the basis and orders the rows of one block of particles (`row_block`), and the
-    blocks are joined on every process (`_joined_rows`). A row depends on its own neighbours alone and the search's
-    grid is the whole cloud's, so the structure is the one a single process builds, bit for
-    bit; a support that cannot carry the basis is detached on every process alike."""
+    any object with ``rank``, ``size``, ``allgather``, ``alltoall`` and ``gather_columns``):
+    each searches, builds the basis and orders the rows of one block of particles
+    (`row_block`), and gets the transposed rows of that block from every block's rows
+    (`_block_structure`). The pairs then stay in blocks, one a process (``pair_block``, a
+    `BlockPairs`; ``neighbour``, ``pair_weights``, ``transpose_owner`` and
+    ``transpose_weights`` are None), and each particle's arrays (its bounds, reference moments
+    and operator stiffness) are the whole cloud's on every process. A row depends on its own
+    neighbours alone and the search's grid is the whole cloud's, so the blocks joined
+    (`BlockPairs.joined`) are the structure a single process builds, bit for bit; a support
+    that cannot carry the basis is detached on every process alike."""
     attached = np.ones(position.shape[0], dtype=np.bool_) if attached is None else np.array(attached, dtype=np.bool_)
     passes = 0
     while True:
@@ -254,9 +260,8 @@ def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes
         HOURGLASS_REGULARISATION, pair_weights, neighbour, row_bounds, reference_moment, reference_sum,
     )
     if shared:
-        row_bounds, neighbour, pair_weights = _joined_rows(
-            communicator, (first, stop), row_bounds, neighbour, pair_weights, reference_moment, reference_sum)
-        pairs = neighbour.size
+        return _block_structure(communicator, (first, stop), volume, attached, row_bounds, neighbour, pair_weights,
+                                reference_moment, reference_sum)
     transpose_bounds = np.empty((n, parts + 1), dtype=np.uint64)
     transpose_owner = np.empty(pairs, dtype=np.uint32)
     transpose_weights = np.empty((dim + 1, pairs))
@@ -268,6 +273,7 @@ def _reference_pairs(position, volume, smoothing_length, geometry, basis, planes
         pair_weights=pair_weights,
         hourglass_reference_moment=reference_moment, hourglass_reference_sum=reference_sum,
         transpose_bounds=transpose_bounds, transpose_owner=transpose_owner, transpose_weights=transpose_weights,
+        pair_block=None,
     )
 
 
@@ -284,22 +290,125 @@ def _raise_any_failure(failed, communicator, points) -> None:
                                          np.concatenate([item[4] for item in found]), found[0][1], points)
 
 
-def _joined_rows(communicator, block, row_bounds, neighbour, pair_weights, reference_moment, reference_sum):
-    """(row_bounds, neighbour, pair_weights) of the whole cloud from every process's block of
-    rows (`row_block`, in rank order: the particles' order), the blocks' reference moments
-    written into ``reference_moment`` and ``reference_sum``. A block's pairs start at 0 (the
-    rows before it are empty): each block's bounds are shifted by the pairs of those before."""
+def _block_structure(communicator, block, volume, attached, row_bounds, neighbour, pair_weights, reference_moment,
+                     reference_sum) -> dict:
+    """`reference_pairs`'s structure shared by the processes: this process's ``block`` of
+    rows (``row_bounds`` of the whole cloud, empty outside the block, with its ``neighbour``
+    and ``pair_weights``), its transposed rows gathered from every block, and each particle's
+    arrays of the whole cloud. Block r's rows hold the owners of block r alone, and the blocks
+    are in the owners' order: the transposed pairs of k from every block, in rank order, are
+    k's whole transposed row, in its order (by part, each part by owner)."""
     first, stop = block
-    n, dim = reference_sum.shape
-    whole_bounds = np.ascontiguousarray(communicator.gather_columns(row_bounds[first:stop].T).T)
+    n, parts = row_bounds.shape[0], row_bounds.shape[1] - 1
+    dim = reference_sum.shape[1]
+    # This block's rows transposed, for every particle k they name (by k, part, owner) ...
+    by_neighbour = np.empty((n, parts + 1), dtype=np.uint64)
+    owners = np.empty(neighbour.size, dtype=np.uint32)
+    weights = np.empty((dim + 1, neighbour.size))
+    _transpose_pairs(row_bounds, neighbour, pair_weights, by_neighbour, owners, weights)
+    # ... sent to the process of k's block: one contiguous run of pairs a block, in block order.
+    blocks = row_blocks(n, communicator.size)
+    ends = np.array([int(by_neighbour[end - 1, parts]) if end > start else -1 for start, end in blocks])
+    ends = np.maximum.accumulate(np.maximum(ends, 0))
+    sent = np.diff(np.concatenate([[0], ends]))
+    counts = np.stack(communicator.alltoall(
+        [np.diff(by_neighbour[start:end].astype(np.int64), axis=1) for start, end in blocks]))
+    received_owners, _ = communicator.alltoall_columns(owners, sent)
+    received_weights, _ = communicator.alltoall_columns(weights, sent)
+    block_transpose_bounds = np.empty((stop - first, parts + 1), dtype=np.uint64)
+    transposed = int(counts.sum())
+    transpose_owner = np.empty(transposed, dtype=np.uint32)
+    transpose_weights = np.empty((dim + 1, transposed))
+    _merge_transposes(np.ascontiguousarray(counts), received_owners, received_weights, block_transpose_bounds,
+                      transpose_owner, transpose_weights)
+    stiffness = np.zeros(stop - first)
+    _block_stiffness(first, row_bounds, pair_weights, block_transpose_bounds, transpose_owner, transpose_weights,
+                     volume, stiffness)
+    pair_block = BlockPairs(first=first, stop=stop, row_bounds=np.ascontiguousarray(row_bounds[first:stop]),
+                            neighbour=neighbour, pair_weights=pair_weights, transpose_bounds=block_transpose_bounds,
+                            transpose_owner=transpose_owner, transpose_weights=transpose_weights)
+    moment = communicator.gather_columns(reference_moment[first:stop].reshape(-1, dim * dim).T).T
+    return dict(
+        attached=attached, operator_stiffness=communicator.gather_columns(stiffness),
+        row_bounds=_joined_bounds(communicator, pair_block.row_bounds, n), neighbour=None, pair_weights=None,
+        hourglass_reference_moment=np.ascontiguousarray(moment.reshape(n, dim, dim)),
+        hourglass_reference_sum=np.ascontiguousarray(communicator.gather_columns(reference_sum[first:stop].T).T),
+        transpose_bounds=_joined_bounds(communicator, block_transpose_bounds, n), transpose_owner=None,
+        transpose_weights=None, pair_block=pair_block,
+    )
+
+
+def _joined_bounds(communicator, bounds, n) -> np.ndarray:
+    """The whole cloud's bounds of every block's ``bounds`` (each block's from 0, in rank
+    order): each block's shifted by the pairs of those before it."""
+    whole = np.ascontiguousarray(communicator.gather_columns(np.ascontiguousarray(bounds.T)).T)
     shift = 0
     for start, end in row_blocks(n, communicator.size):
-        whole_bounds[start:end] += np.uint64(shift)
-        shift = int(whole_bounds[end - 1, -1]) if end > start else shift  # (a block's last bound: its pairs)
-    reference_moment[...] = communicator.gather_columns(
-        reference_moment[first:stop].reshape(-1, dim * dim).T).T.reshape(n, dim, dim)
-    reference_sum[...] = communicator.gather_columns(reference_sum[first:stop].T).T
-    return whole_bounds, communicator.gather_columns(neighbour), communicator.gather_columns(pair_weights)
+        whole[start:end] += np.uint64(shift)
+        shift = int(whole[end - 1, -1]) if end > start else shift  # (a block's last bound: its pairs)
+    return whole
+
+
+@frozen(kw_only=True)
+class BlockPairs:
+    """The reference pairs of the particles ``first`` to ``stop`` (one process's block,
+    `row_blocks`), as processes that share the pairs hold them (`reference_pairs`): their rows
+    and transposed rows, the whole cloud's in their order, each block's bounds counted from 0
+    and the particles named by their index in the whole cloud."""
+
+    first: int
+    stop: int
+    row_bounds: np.ndarray = field(repr=False)
+    neighbour: np.ndarray = field(repr=False)
+    pair_weights: np.ndarray = field(repr=False)
+    transpose_bounds: np.ndarray = field(repr=False)
+    transpose_owner: np.ndarray = field(repr=False)
+    transpose_weights: np.ndarray = field(repr=False)
+
+    @classmethod
+    def of_whole(cls, pairs, first: int, stop: int) -> BlockPairs:
+        """The block ``first`` to ``stop`` of a whole structure (an object with the pair fields
+        of `reference_pairs`, such as a `meshfree.formulations.variational.SolidWorkspace`)."""
+        def block(bounds, *arrays):
+            low, high = (int(bounds[first, 0]), int(bounds[stop - 1, -1])) if stop > first else (0, 0)
+            return (bounds[first:stop] - np.uint64(low), *(np.ascontiguousarray(a[..., low:high]) for a in arrays))
+
+        rows, neighbour, weights = block(pairs.row_bounds, pairs.neighbour, pairs.pair_weights)
+        columns, owner, transposed = block(pairs.transpose_bounds, pairs.transpose_owner, pairs.transpose_weights)
+        return cls(first=first, stop=stop, row_bounds=rows, neighbour=neighbour, pair_weights=weights,
+                   transpose_bounds=columns, transpose_owner=owner, transpose_weights=transposed)
+
+    def joined(self, communicator) -> dict:
+        """The whole structure's ``neighbour``, ``pair_weights``, ``transpose_owner`` and
+        ``transpose_weights``, from every process's block (collective)."""
+        return {name: communicator.gather_columns(getattr(self, name))
+                for name in ("neighbour", "pair_weights", "transpose_owner", "transpose_weights")}
+
+
+@numba.njit(cache=True)
+def _merge_transposes(counts, owners, weights, bounds, merged_owner, merged_weights):
+    """The transposed rows of a block from every source block's (``counts[source, k, part]``
+    pairs each, the sources' pairs one after the other, each source's by k and part): for each
+    k and part, every source's pairs in source order."""
+    sources, rows, parts = counts.shape
+    next_pair = np.empty(sources, dtype=np.int64)
+    position = 0
+    for source in range(sources):
+        next_pair[source] = position
+        position += counts[source].sum()
+    slot = 0
+    for k in range(rows):
+        for part in range(parts):
+            bounds[k, part] = slot
+            for source in range(sources):
+                for _ in range(counts[source, k, part]):
+                    t = next_pair[source]
+                    next_pair[source] += 1
+                    merged_owner[slot] = owners[t]
+                    for r in range(weights.shape[0]):
+                        merged_weights[r, slot] = weights[r, t]
+                    slot += 1
+        bounds[k, parts] = slot
 
 
 @numba.njit(cache=True)
@@ -421,18 +530,35 @@ def _operator_stiffness(row_bounds, pair_weights, transpose_bounds, transpose_ow
     regular lattice both are about 2.2 / h; a support that can barely carry the basis (a
     sheet one particle thick, a neighbourhood thinned by erosion) has far larger weights, and
     the explicit step must shorten with them (`SolidWorkspace`'s ``stable_length``)."""
-    n = row_bounds.shape[0]
+    for k in numba.prange(row_bounds.shape[0]):
+        out[k] = _stiffness_of(k, k, row_bounds, pair_weights, transpose_bounds, transpose_owner, transpose_weights,
+                               volume)
+
+
+@numba.njit(cache=True, parallel=True)
+def _block_stiffness(first, row_bounds, pair_weights, transpose_bounds, transpose_owner, transpose_weights, volume,
+                     out):
+    """`_operator_stiffness` of a block of particles from ``first`` on (`BlockPairs`: the
+    whole cloud's ``row_bounds``, the block's transposed rows)."""
+    for k in numba.prange(out.size):
+        out[k] = _stiffness_of(first + k, k, row_bounds, pair_weights, transpose_bounds, transpose_owner,
+                               transpose_weights, volume)
+
+
+@numba.njit(cache=True)
+def _stiffness_of(k, column_row, row_bounds, pair_weights, transpose_bounds, transpose_owner, transpose_weights,
+                  volume):
+    """`_operator_stiffness` of particle k, whose transposed row is ``column_row``."""
     parts = row_bounds.shape[1] - 1
     dim = transpose_weights.shape[0] - 1
-    for k in numba.prange(n):
-        row = 0.0
-        for p in range(row_bounds[k, 0], row_bounds[k, parts]):
-            for a in range(dim):
-                row += abs(pair_weights[a, p])
-        column = 0.0
-        for t in range(transpose_bounds[k, 0], transpose_bounds[k, parts]):
-            g = 0.0
-            for a in range(dim):
-                g += abs(transpose_weights[a, t])
-            column += volume[transpose_owner[t]] * g
-        out[k] = max(row, column / volume[k])
+    row = 0.0
+    for p in range(row_bounds[k, 0], row_bounds[k, parts]):
+        for a in range(dim):
+            row += abs(pair_weights[a, p])
+    column = 0.0
+    for t in range(transpose_bounds[column_row, 0], transpose_bounds[column_row, parts]):
+        g = 0.0
+        for a in range(dim):
+            g += abs(transpose_weights[a, t])
+        column += volume[transpose_owner[t]] * g
+    return max(row, column / volume[k])

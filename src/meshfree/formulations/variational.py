@@ -344,6 +344,10 @@ class SolidWorkspace(Workspace):
     #: the whole body (`reference_pairs`'s ``communicator``; set by `meshfree.parallel` for
     #: its updates), or None: this process alone.
     update_communicator: object = None
+    #: This process's block of the pairs (`meshfree.formulations.reference.BlockPairs`) where
+    #: they were built together (then ``neighbour``, ``pair_weights``, ``transpose_owner`` and
+    #: ``transpose_weights`` are None, and the bounds are the whole body's), else None.
+    pair_block: object = None
 
     @classmethod
     def build(cls, formulation, state, geometry, basis, material, boundaries):
@@ -574,6 +578,15 @@ class SolidWorkspace(Workspace):
         the change this makes to the kinetic energy (synchronised with the positions, as the
         central-difference scheme does) is the update's energy jump, counted in
         ``reference_energy_jump`` and left in the energy account's error."""
+        half_step = 0.5 * self.step_dt
+        self.take_reference(state)
+        before = kinetic_energy(state, half_step)
+        self.restart_on_reference(state)
+        self.record_update(state, kinetic_energy(state, half_step) - before)
+
+    def take_reference(self, state) -> None:
+        """The first half of `update_reference`: the reference arrays and their pairs (with
+        ``update_communicator``, the pairs in blocks, `pair_block`), F the identity."""
         dim = self.deformation_gradient.shape[1]
         self.loops.compose(self.deformation_gradient, self.hoop_stretch, self.previous_deformation,
                            self.previous_hoop_stretch)
@@ -583,15 +596,19 @@ class SolidWorkspace(Workspace):
         self.reference_density[...] = state.density
         self._build_pairs(state)
         self.deformation_gradient[...] = np.eye(dim)
+
+    def restart_on_reference(self, state) -> None:
+        """The second half of `update_reference`, on a new reference (F the identity): the
+        kinematics and the force on it."""
         self._kinematics(state, 0.0)
         hourglass = self.formulation.hourglass
         if hourglass is not None:
             _hourglass_scale(self.reference_volume, hourglass.coefficient, state.density, state.sound_speed,
                              state.smoothing_length, self.hourglass_scale)
-        half_step = 0.5 * self.step_dt
-        before = kinetic_energy(state, half_step)
         self.acceleration(state, state.acceleration)
-        jump = kinetic_energy(state, half_step) - before
+
+    def record_update(self, state, jump: float) -> None:
+        """Count an update and its energy ``jump`` [J] (`update_reference`)."""
         self.reference_energy_jump += jump
         self.reference_updates.append((int(state.step), float(state.time), float(jump)))
 

@@ -67,6 +67,13 @@ class Communicator(abc.ABC):
         """``values[q]`` goes to process q; returns what each process sent this one."""
 
     @abc.abstractmethod
+    def alltoall_columns(self, columns: np.ndarray, counts) -> tuple[np.ndarray, np.ndarray]:
+        """The columns of ``columns`` (an array (..., sum(counts)) of the same dtype and leading
+        shape on each process) in runs, the first ``counts[0]`` to process 0, the next
+        ``counts[1]`` to process 1, and so on; returns the columns sent to this process, joined
+        along the last axis in rank order, and how many came from each process."""
+
+    @abc.abstractmethod
     def exchange(self, sends: dict, receives: dict) -> None:
         """Send each array ``sends[q]`` to process q and fill each ``receives[q]`` from it."""
 
@@ -97,6 +104,9 @@ class SingleProcess(Communicator):
 
     def alltoall(self, values):
         return list(values)
+
+    def alltoall_columns(self, columns, counts):
+        return columns, np.asarray(counts, dtype=np.int64)
 
     def exchange(self, sends, receives):
         if sends or receives:
@@ -204,6 +214,22 @@ class MPICommunicator(Communicator):
     @_timed
     def alltoall(self, values):
         return self.comm.alltoall(values)
+
+    @_timed
+    def alltoall_columns(self, columns, counts):
+        # One exchange per leading index, in the arrays' own dtype, as `gather_columns` (the
+        # pairs of a cut, sent pickled, took 0.6 s a cut on the 23 023-particle rod).
+        columns = np.ascontiguousarray(columns)
+        counts = np.ascontiguousarray(counts, dtype=np.int64)
+        received = np.empty(self.size, dtype=np.int64)
+        self.comm.Alltoall(counts, received)
+        offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        received_offsets = np.concatenate([[0], np.cumsum(received)[:-1]])
+        out = np.empty((*columns.shape[:-1], int(received.sum())), dtype=columns.dtype)
+        flat_in, flat_out = columns.reshape(-1, columns.shape[-1]), out.reshape(-1, out.shape[-1])
+        for row in range(flat_in.shape[0]):
+            self.comm.Alltoallv([flat_in[row], (counts, offsets)], [flat_out[row], (received, received_offsets)])
+        return out, received
 
     @_timed
     def exchange(self, sends, receives):

@@ -68,8 +68,16 @@ class PairJoins:
         """The joins of a `meshfree.formulations.variational.SolidWorkspace`'s pairs."""
         return cls(workspace.row_bounds, workspace.neighbour, workspace.transpose_bounds, workspace.transpose_owner)
 
-    def joined(self, held: np.ndarray) -> np.ndarray:
-        out = np.zeros(held.shape[0], dtype=np.bool_)
+    @classmethod
+    def of_block(cls, block) -> PairJoins:
+        """The joins through one block's rows and transposed rows
+        (`meshfree.formulations.reference.BlockPairs`): ``joined`` takes the held particles of
+        the block (from its first) and marks particles of the whole body."""
+        return cls(block.row_bounds, block.neighbour, block.transpose_bounds, block.transpose_owner)
+
+    def joined(self, held: np.ndarray, count: int | None = None) -> np.ndarray:
+        """The particles (of ``count``, default as many as ``held``) joined to a held one."""
+        out = np.zeros(held.shape[0] if count is None else count, dtype=np.bool_)
         _mark_joined(self.row_bounds, self.neighbour, self.transpose_bounds, self.transpose_owner, held, out)
         return out
 
@@ -85,12 +93,6 @@ def _mark_joined(row_bounds, neighbour, transpose_bounds, transpose_owner, held,
                 out[transpose_owner[t]] = True
 
 
-def _row_pairs(bounds, lengths) -> np.ndarray:
-    """The pair indices of every row, row after row (each row's pairs are contiguous)."""
-    starts = np.repeat(bounds[:, 0] - np.concatenate([[0], np.cumsum(lengths)[:-1]]), lengths)
-    return starts + np.arange(int(lengths.sum()))
-
-
 def _layers(joins, owner, rank):
     """(particles, owned_count, full_rows, receive) of process ``rank`` (`Halo`), ``joins``
     giving the particles joined to a set of them (`PairJoins`, or any object with its
@@ -102,6 +104,38 @@ def _layers(joins, owner, rank):
         layer = joins.joined(held) & ~held
         layers.append(layer)
         held |= layer
+    return _plan(layers, owner)
+
+
+def _shared_layers(block, owner, communicator):
+    """`_layers` of this process where the pairs are held in blocks, one a process
+    (`meshfree.formulations.reference.BlockPairs`): the particles joined to a held one are
+    those joined through some block's rows and transposed rows, so each process marks, for
+    every process, the particles joined to its held ones in this block, and sends them to it
+    (one `Communicator.alltoall` a layer, and one allgather of each process's new layer for the
+    next)."""
+    n, size = owner.size, communicator.size
+    joins = PairJoins.of_block(block)
+    # Every process's held particles of this block (from its first).
+    in_block = [owner[block.first:block.stop] == q for q in range(size)]
+    layers = [owner == communicator.rank]
+    held = layers[0].copy()
+    for depth in range(LAYERS):
+        joined = np.zeros(n, dtype=np.bool_)
+        for found in communicator.alltoall([np.flatnonzero(joins.joined(mask, n)) for mask in in_block]):
+            joined[found] = True
+        layer = joined & ~held
+        layers.append(layer)
+        held |= layer
+        if depth + 1 < LAYERS:
+            for q, new in enumerate(communicator.allgather(np.flatnonzero(layer))):
+                in_block[q][new[(new >= block.first) & (new < block.stop)] - block.first] = True
+    return _plan(layers, owner)
+
+
+def _plan(layers, owner):
+    """(particles, owned_count, full_rows, receive) of a process's ``layers`` (masks of the
+    whole body: its own particles, then each layer of its halo)."""
     particles = np.concatenate([np.flatnonzero(layer) for layer in layers])
     owned_count, full_rows = int(layers[0].sum()), int(layers[0].sum() + layers[1].sum())
     halo_owner = owner[particles[owned_count:]]
@@ -115,11 +149,12 @@ def _send_plan(particles, requested):
     return {q: local[ids] for q, ids in enumerate(requested) if ids.size}
 
 
-def build_halo(joins, owner, communicator) -> Halo:
+def build_halo(block, owner, communicator) -> Halo:
     """This process's particles (module docstring) for the partition ``owner`` (the process of
-    each particle of the whole body), and the plan of its halo exchange, agreed with the others
-    (one `Communicator.alltoall` of the particles each needs from each)."""
-    particles, owned_count, full_rows, receive = _layers(joins, owner, communicator.rank)
+    each particle of the whole body), from the pairs of its ``block`` and the others'
+    (`_shared_layers`), and the plan of its halo exchange, agreed with the others (one
+    `Communicator.alltoall` of the particles each needs from each)."""
+    particles, owned_count, full_rows, receive = _shared_layers(block, owner, communicator)
     wanted = [particles[receive[q]] if q in receive else np.empty(0, dtype=np.int64)
               for q in range(communicator.size)]
     send = _send_plan(particles, communicator.alltoall(wanted))

@@ -5,21 +5,26 @@ holds the whole body's state, which is made exact (gathered, `DistributedRun.gat
 reference updates, at the steps an observer reads it, at checkpoints and at the end: between
 two updates each process steps its own part (`meshfree.parallel.partition`: a recursive
 coordinate bisection of the reference positions) with a halo of its neighbours' particles
-two layers deep (`meshfree.parallel.halo`), exchanged after every kick. At an update the
-parts are gathered into the whole body, every process makes the update on it, each building
-the rows of one block of particles of the new pairs, which are then joined on every process
+two layers deep (`meshfree.parallel.halo`), exchanged after every kick. The reference pairs
+are held in blocks of the particle order, one a process (`DistributedRun.pairs`,
+`meshfree.formulations.reference.BlockPairs`: the rows and transposed rows of its block), and
+a part's rows are sent to it by the blocks that hold them (`meshfree.parallel.solid`); the
+whole body's pair arrays are not held during a run, and are joined from the blocks at its
+end. At an update the parts are gathered into the whole body's state, every process takes
+the new reference arrays, each building the pairs of its block
 (`meshfree.formulations.reference.reference_pairs`'s ``communicator``), and the body is cut
 again, each particle weighed by its pairs in the new reference (its work a step,
-`meshfree.parallel.partition.work_weights`) times its cost per pair. Between updates, where
-the processes' measured work drifts apart past a threshold, the costs are measured again and
-the body is cut again the same way (`meshfree.parallel.partition.LoadBalance`). The step's
-sums are those of one process, in the same order: a run on any number of processes gives one
-process's answers bit for bit (the energy account's sums over the particles alone are added
-in another order, to round-off).
+`meshfree.parallel.partition.work_weights`) times its cost per pair; each process then takes
+the force on the new basis on its own particles. Between updates, where the processes'
+measured work drifts apart past a threshold, the costs are measured again and the body is
+cut again the same way (`meshfree.parallel.partition.LoadBalance`). The step's sums are those
+of one process, in the same order: a run on any number of processes gives one process's
+answers bit for bit (the energy account's sums over the particles alone are added in another
+order, to round-off).
 
 What this leaves for later, measured in docs/parallel.md: the whole body's state is held on
-every process, and the rest of its update (the transposed pairs, the force on the new basis,
-the cut) is made on every process, so memory does not fall with the number of processes.
+every process (and its pairs, when the simulation is built and at the end of a run), and the
+update's work on each particle's arrays (its new reference, the cut) is made on every process.
 """
 
 from __future__ import annotations
@@ -34,12 +39,13 @@ import numpy as np
 
 from ..basis import NonFiniteField
 from ..boundaries import acts_on_parts
+from ..formulations.reference import BlockPairs, row_block
 from ..formulations.variational import SolidWorkspace
-from ..integrators import CentralDifference
+from ..integrators import CentralDifference, kinetic_energy
 from ..simulation import (ConfigurationError, SimulationUnstable, _copy_checking_finite, _first_negative,
                           _progress_bar, _thread_pools, first_checkpoint, following_checkpoint)
 from .communicator import Communicator, world
-from .halo import HaloExchange, PairJoins, build_halo
+from .halo import HaloExchange, build_halo
 from .partition import LoadBalance, imbalance, measured_costs, recursive_bisection, work_weights
 from .solid import PARTICLE_FIELDS, local_state, local_workspace
 
@@ -115,6 +121,10 @@ class DistributedRun:
         self.computing_seconds = 0.0
         #: Wall time [s] of the run in its rebalances (gather and cut).
         self.rebalance_seconds = 0.0
+        #: This process's block of the reference pairs (`BlockPairs`): the parts' rows are cut
+        #: from the blocks; during a run the whole body's pair arrays are not held (`run`).
+        self.pairs = BlockPairs.of_whole(simulation.workspace, *row_block(simulation.workspace.real_count,
+                                                                            self.communicator))
         self._cut()
 
     # ------------------------------------------------------------------ parts
@@ -130,13 +140,14 @@ class DistributedRun:
         owner = recursive_bisection(whole.reference_position, communicator.size, weights)
         self._owner, self._weights = owner, weights
         self._computing_at_cut, self._step_at_cut = self.computing_seconds, self.simulation.state.step
-        self.halo = build_halo(PairJoins.of(whole), owner, communicator)
+        self.halo = build_halo(self.pairs, owner, communicator)
         self.state = local_state(self.simulation.state, self.halo)
         first = communicator.rank == 0  # the accounts so far are the whole's: one process carries them
         self.workspace = local_workspace(
             whole, self.halo, communicator,
             removed_energy=whole.removed_energy if first else {},
-            constraint_impulse=whole.constraint_impulse if first else np.zeros_like(whole.constraint_impulse))
+            constraint_impulse=whole.constraint_impulse if first else np.zeros_like(whole.constraint_impulse),
+            pairs=self.pairs)
         if whole.boundary_force is not None:  # (a sum over the particles, as the accounts: process 0 holds it)
             force = whole.boundary_force
             self.workspace.boundary_force = force.copy() if first else np.zeros_like(force)
@@ -192,20 +203,42 @@ class DistributedRun:
         self.gather_seconds += clock.perf_counter() - began
 
     def _update_reference(self) -> None:
+        """`SolidWorkspace.update_reference` over the processes: every process takes the whole
+        body's new reference, each building one block of the new pairs
+        (`meshfree.formulations.reference.reference_pairs`, ``pairs``), the body is cut again,
+        and each process takes the force on the new basis on its own particles; the whole
+        body's state is then gathered again, for the update's energy jump (the change of the
+        kinetic energy, summed over the whole body in its order, as one process does)."""
         start = clock.perf_counter()
         self.gather()
-        whole = self.simulation.workspace
-        # Every process makes the whole body's update, each building one block of the new
-        # pairs' rows (`meshfree.formulations.reference.reference_pairs`); outside it the
-        # whole simulation is one process's again.
+        whole, state = self.simulation.workspace, self.simulation.state
         whole.update_communicator = self.communicator
         try:
-            whole.update_reference(self.simulation.state)
+            whole.take_reference(state)
         finally:
             whole.update_communicator = None
+        if whole.pair_block is None:  # (one process: the whole body's pairs)
+            whole.pair_block = BlockPairs.of_whole(whole, 0, whole.real_count)
+            self._drop_whole_pairs()
+        self.pairs, whole.pair_block = whole.pair_block, None
         self._trial = None  # (the new pairs change the work: the last rebalance is not judged)
+        half_step = 0.5 * whole.step_dt
+        before = kinetic_energy(state, half_step)
         self._cut()
+        self.workspace.restart_on_reference(self.state)
+        self.gather(workspace=False)
+        whole.record_update(state, kinetic_energy(state, half_step) - before)
         self.update_seconds += clock.perf_counter() - start
+
+    def _drop_whole_pairs(self) -> None:
+        """The whole body's pair arrays are not held during a run: the blocks hold them."""
+        for name in ("neighbour", "pair_weights", "transpose_owner", "transpose_weights"):
+            setattr(self.simulation.workspace, name, None)
+
+    def _join_pairs(self) -> None:
+        """The whole body's pair arrays from the blocks (collective), at the end of a run."""
+        for name, value in self.pairs.joined(self.communicator).items():
+            setattr(self.simulation.workspace, name, value)
 
     def _balance_due(self) -> bool:
         """Whether this step checks the work (the same on every process)."""
@@ -343,6 +376,7 @@ class DistributedRun:
         # and of the others on the machine (the rod-on-rod scene on 2 processes took 188 and
         # 196 s so, 78 s with this limit).
         blas = _thread_pools().limit(limits=1, user_api="blas")
+        self._drop_whole_pairs()
         try:
             while self.state.time < end_time * (1.0 - 1e-12) and (max_steps is None or taken < max_steps):
                 state, part = self.state, self.workspace
@@ -421,12 +455,15 @@ class DistributedRun:
                       f"{self.state.step} (t = {self.state.time:.6g} s): {type(error).__name__}: {error}; ending the "
                       f"run on every process", file=sys.stderr, flush=True)
                 communicator.abort(1)
+            else:
+                self._join_pairs()  # (one process: the whole body's pairs given back, as after a run)
             raise
         finally:
             blas.restore_original_limits()
             if bar is not None:
                 bar.close(finished)
         self.gather()
+        self._join_pairs()
         return simulation.state
 
     def _energy_gain(self):
@@ -452,6 +489,7 @@ class DistributedRun:
         step, time = self.state.step, self.state.time
         last_good.copy_to(self.state)
         self.gather()
+        self._join_pairs()
         saved = self.simulation.failure_directory / "last_good_state.npz"
         if self.communicator.rank == 0:
             self.simulation.state.save(saved)

@@ -1,20 +1,24 @@
 """The part of a variational solid (`meshfree.formulations.variational`) that one process
 holds: its particles and halo (`meshfree.parallel.halo`), cut from the whole body's workspace
 at a reference update, with the rows and transposed rows of the whole body's pairs in their
-order, so that the step's sums are the whole body's.
+order, so that the step's sums are the whole body's. The rows are sent to it by the processes
+whose blocks of the pairs hold them (`meshfree.formulations.reference.BlockPairs`).
 """
 
 from __future__ import annotations
 
 import attrs
+import numba
 import numpy as np
 from attrs import define
 
+from ..formulations.reference import BlockPairs, row_blocks
 from ..formulations.variational import SolidWorkspace
 from ..materials import Kinematics
 from ..particles import ParticleState
 from ..simulation import ConfigurationError
-from .halo import Halo, _row_pairs
+from .communicator import SingleProcess
+from .halo import Halo
 
 __all__ = ["LocalSolidWorkspace", "local_workspace", "local_state", "PARTICLE_FIELDS", "PAIR_FIELDS"]
 
@@ -108,11 +112,13 @@ def local_state(whole: ParticleState, halo: Halo) -> ParticleState:
 
 
 def local_workspace(whole: SolidWorkspace, halo: Halo, communicator, *, removed_energy: dict,
-                    constraint_impulse: np.ndarray) -> LocalSolidWorkspace:
+                    constraint_impulse: np.ndarray, pairs: BlockPairs | None = None) -> LocalSolidWorkspace:
     """The workspace of a part (module docstring): the per-particle fields at its particles,
     the rows of layers 0 and 1 and the transposed rows of layer 0 from the whole body's pairs
     (those of the others empty), and the accounts this process keeps (what its own particles'
-    contact conditions removed)."""
+    contact conditions removed). The pairs come from every process's block (``pairs``, this
+    process's, `_pairs_of`; collective), or, with None, from the whole body's own (one
+    process)."""
     particles = halo.particles
     local = np.full(whole.real_count, -1, dtype=np.int64)
     local[particles] = np.arange(particles.size)
@@ -135,21 +141,21 @@ def local_workspace(whole: SolidWorkspace, halo: Halo, communicator, *, removed_
         raise ConfigurationError(f"{', '.join(refused)}: its on_part gave None, so it cannot act on a part of the body")
     values.update(real_count=int(particles.size), removed_energy=dict(removed_energy),
                   constraint_impulse=np.array(constraint_impulse, dtype=np.float64), boundaries=boundaries)
-    rows, pairs = _cut_rows(whole.row_bounds, particles[:halo.full_rows], particles.size)
-    neighbour = local[whole.neighbour[pairs]]
-    transpose_bounds, transposed = _cut_rows(whole.transpose_bounds, particles[:halo.owned_count], particles.size)
-    transpose_owner = local[whole.transpose_owner[transposed]]
+    if pairs is None:
+        pairs, communicator_of_pairs = BlockPairs.of_whole(whole, 0, whole.real_count), SingleProcess()
+    else:
+        communicator_of_pairs = communicator
+    rows, neighbour, pair_weights, transpose_bounds, transpose_owner, transpose_weights = _pairs_of(
+        pairs, communicator_of_pairs, whole.real_count, particles[:halo.full_rows], particles[:halo.owned_count],
+        particles.size)
+    neighbour, transpose_owner = local[neighbour], local[transpose_owner]
     if (neighbour < 0).any() or (transpose_owner < 0).any() or (transpose_owner >= halo.full_rows).any():
         raise HaloTooThin(f"a row of this process's part names a particle outside its {halo.halo_count}-particle "
                           f"halo: the halo is thinner than the pairs")
-    # (np.take along the pairs gives a C-ordered copy at once: ``weights[:, pairs]`` is laid out
-    # pair-major and took a second copy, 102 ms against 29 ms a cut on the 23 023-particle rod)
     workspace = LocalSolidWorkspace(
-        **values, row_bounds=rows, neighbour=neighbour.astype(np.uint32),
-        pair_weights=np.take(whole.pair_weights, pairs, axis=1), transpose_bounds=transpose_bounds,
-        transpose_owner=transpose_owner.astype(np.uint32),
-        transpose_weights=np.take(whole.transpose_weights, transposed, axis=1),
-        owned_count=halo.owned_count, communicator=communicator,
+        **values, row_bounds=rows, neighbour=neighbour.astype(np.uint32), pair_weights=pair_weights,
+        transpose_bounds=transpose_bounds, transpose_owner=transpose_owner.astype(np.uint32),
+        transpose_weights=transpose_weights, owned_count=halo.owned_count, communicator=communicator,
     )
     dim = workspace.deformation_gradient.shape[1]
     full = workspace.velocity_gradient
@@ -158,14 +164,71 @@ def local_workspace(whole: SolidWorkspace, halo: Halo, communicator, *, removed_
     return workspace
 
 
-def _cut_rows(bounds, rows, count) -> tuple[np.ndarray, np.ndarray]:
-    """(bounds, pairs): the row bounds of a part whose first ``rows.size`` particles keep the
-    whole body's rows ``rows`` (the others none), and the whole body's pair index of each of
-    its pairs, row after row in the whole's order."""
-    kept = bounds[rows].astype(np.int64)
+def _pairs_of(block: BlockPairs, communicator, whole_count: int, rows: np.ndarray, transposed: np.ndarray,
+              count: int) -> tuple:
+    """(row_bounds, neighbour, pair_weights, transpose_bounds, transpose_owner,
+    transpose_weights) of a part of ``count`` particles whose first ``rows.size`` keep their
+    rows and first ``transposed.size`` their transposed rows (``rows`` and ``transposed``: their
+    indices in the whole body, the particles named so too), from the blocks that hold them:
+    each process asks every block for the particles it needs (one `Communicator.alltoall`)
+    and is sent their pairs, in its order (`Communicator.alltoall_columns`)."""
+    starts = np.array([first for first, _ in row_blocks(whole_count, communicator.size)])
+    # (the block of a particle: the last that starts at or before it, past the empty ones)
+    row_block, transposed_block = (np.searchsorted(starts, ids, side="right") - 1 for ids in (rows, transposed))
+    asked = communicator.alltoall([(rows[row_block == q], transposed[transposed_block == q])
+                                   for q in range(communicator.size)])
+    return (*_sent_rows(block.row_bounds, block.first, [item[0] for item in asked], block.neighbour,
+                        block.pair_weights, row_block, count, communicator),
+            *_sent_rows(block.transpose_bounds, block.first, [item[1] for item in asked], block.transpose_owner,
+                        block.transpose_weights, transposed_block, count, communicator))
+
+
+def _sent_rows(bounds, first, asked, names, weights, block_of_row, count, communicator) -> tuple:
+    """(bounds, names, weights) of a part's rows: this block (``bounds`` from its ``first``,
+    its pairs' ``names`` and ``weights``) sends each process the rows it ``asked`` for, and
+    this process's rows are those sent to it, each from the block ``block_of_row`` holds it."""
+    kept = np.concatenate([bounds[particles - first].astype(np.int64) for particles in asked])
     lengths = kept[:, -1] - kept[:, 0]
-    starts = np.concatenate([[0], np.cumsum(lengths)])
+    rows_sent = np.cumsum([0] + [particles.size for particles in asked])
+    counts = [int(lengths[low:high].sum()) for low, high in zip(rows_sent[:-1], rows_sent[1:])]
+    send_names, send_weights = _copied_runs(kept[:, 0], lengths, names, weights)
+    bounds = np.concatenate(communicator.alltoall([kept[low:high] - kept[low:high, :1]
+                                                   for low, high in zip(rows_sent[:-1], rows_sent[1:])]))
+    got_names, _ = communicator.alltoall_columns(send_names, counts)
+    got_weights, _ = communicator.alltoall_columns(send_weights, counts)
+    # The rows came one block after another, each block's in this part's order.
+    starts = np.concatenate([[0], np.cumsum(bounds[:, -1])[:-1]])
+    order = np.argsort(block_of_row, kind="stable")
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    here = bounds[position]
     cut = np.empty((count, bounds.shape[1]), dtype=np.uint64)
-    cut[:rows.size] = (kept - kept[:, :1] + starts[:-1, None]).astype(np.uint64)
-    cut[rows.size:] = np.uint64(starts[-1])
-    return cut, _row_pairs(kept, lengths)
+    offsets = np.concatenate([[0], np.cumsum(here[:, -1])])
+    cut[:position.size] = (here + offsets[:-1, None]).astype(np.uint64)
+    cut[position.size:] = np.uint64(offsets[-1])
+    return (cut, *_copied_runs(starts[position], here[:, -1], got_names, got_weights))
+
+
+def _copied_runs(starts, lengths, names, weights) -> tuple:
+    """(names, weights) of the runs of pairs ``starts[j]`` to ``starts[j] + lengths[j]``, one
+    after another (a compiled copy: numpy's take of the same pairs took twice as long)."""
+    total = int(lengths.sum())
+    out_names, out_weights = np.empty(total, dtype=names.dtype), np.empty((weights.shape[0], total))
+    _copy_runs(np.ascontiguousarray(starts, dtype=np.int64), np.ascontiguousarray(lengths, dtype=np.int64),
+               names, weights, out_names, out_weights)
+    return out_names, out_weights
+
+
+@numba.njit(cache=True)
+def _copy_runs(starts, lengths, names, weights, out_names, out_weights):
+    slot = 0
+    for j in range(starts.size):
+        for p in range(starts[j], starts[j] + lengths[j]):
+            out_names[slot] = names[p]
+            slot += 1
+    for r in range(weights.shape[0]):  # (row by row: the weights are laid out pair after pair in each)
+        slot = 0
+        for j in range(starts.size):
+            for p in range(lengths[j]):
+                out_weights[r, slot + p] = weights[r, starts[j] + p]
+            slot += lengths[j]
