@@ -10,14 +10,20 @@ processes then costs, on the busiest process,
     t_rows * (own + layer 1)             the rows it sums (its own and layer 1's, `halo`)
   + t_value * (numbers it sends)         the halo exchange, at the measured cost per number
   + t_latency * (neighbours + 5 log2 P)  one message per neighbour and 5 reductions
-  + t_update / steps_per_update          the reference update, made on the whole body on
-                                         every process (not divided by P)
+  + (t_replicated + t_divided / P) / steps_per_update
+                                         the reference update: the part made on the whole
+                                         body by every process, and the part divided among
+                                         them (the blocks of the pairs, the parts' rows)
   + 8 N w / (bandwidth steps_per_update) the gather of the whole body at each update
 
-with t_rows, t_value and t_update measured (``--measured``, the JSON of
+with t_rows, t_value and the update measured (``--measured``, the JSON of
 `benchmarks/parallel.py`), and t_latency and the bandwidth assumed (``--latency``,
-``--bandwidth``: an InfiniBand cluster by default). Prints the efficiency T_1 / (P T_P) and
-the halo for each P, and draws them (``--figure``).
+``--bandwidth``: an InfiniBand cluster by default). The update's two parts are found from
+its time on one process (t_replicated + t_divided) and on each of two (t_replicated +
+t_divided / 2), each the least of the runs; the model assumes the update takes that form,
+its communication included. Prints the efficiency T_1 / (P T_P) and the halo for each P, and
+draws them (``--figure``), beside the efficiency with the whole update divided by P (an upper
+bound).
 
     python benchmarks/parallel_model.py [--measured benchmarks/parallel.json] [--figure docs/figures/parallel_model.png]
 """
@@ -93,14 +99,21 @@ def main() -> None:
     # The numbers per particle sent (every field of the state): on 2 processes, process 0 sends
     # process 1 all of process 1's halo.
     width = parallel[0]["values_sent_per_step"][0] // parallel[0]["halo"][1]
+    # The update on one process and on the busiest of two: its replicated and divided parts.
+    t_update_two = min(max(run["update_seconds"]) for run in parallel)
+    divided = min(max(2.0 * (t_update_total - t_update_two), 0.0), t_update_total)
     t_update_per_particle = t_update_total / (updates * particles)
+    t_replicated_per_particle = (t_update_total - divided) / (updates * particles)
+    t_divided_per_particle = divided / (updates * particles)
     processes = [int(p) for p in arguments.processes.split(",")]
     rods = {"quarter rod, 10 radial (measured: benchmarks/parallel.json)": (10, True),
             "quarter rod, 14 radial (measured: benchmarks/parallel_14.json)": (14, True),
             "quarter rod, 20 radial (57 682 in the scene)": (20, True),
             "whole rod, 20 radial (the paper's spacing)": (20, False)}
     report = {"measured_on": str(arguments.measured.name), "t_rows_s": t_rows, "t_value_s": t_value,
-              "t_update_per_particle_s": t_update_per_particle, "steps_per_update": steps / updates,
+              "t_update_per_particle_s": t_update_per_particle,
+              "t_update_replicated_per_particle_s": t_replicated_per_particle,
+              "t_update_divided_per_particle_s": t_divided_per_particle, "steps_per_update": steps / updates,
               "latency_s": arguments.latency, "bandwidth_B_s": arguments.bandwidth, "rods": {}}
     for name, (radial, quarter) in rods.items():
         points, spacing = rod_lattice(radial, quarter)
@@ -114,13 +127,12 @@ def main() -> None:
             p = row["processes"]
             step = (t_rows * row["rows_busiest"] + t_value * row["values_sent_busiest"]
                     + arguments.latency * (row["neighbours_busiest"] + 5 * math.ceil(math.log2(p)) if p > 1 else 0)
-                    + (t_update_per_particle * n + (8 * n * width / arguments.bandwidth if p > 1 else 0.0))
-                    / (steps / updates))
+                    + (t_replicated_per_particle * n + t_divided_per_particle * n / p
+                       + (8 * n * width / arguments.bandwidth if p > 1 else 0.0)) / (steps / updates))
             row["modelled_step_s"] = step
             row["efficiency"] = one / (p * step)
-            row["efficiency_without_replicated_update"] = (t_rows * n) / (p * (step - (
-                t_update_per_particle * n + (8 * n * width / arguments.bandwidth if p > 1 else 0.0))
-                / (steps / updates)))
+            row["efficiency_without_replicated_update"] = one / (p * (step - t_replicated_per_particle * n
+                                                                  * (1.0 - 1.0 / p) / (steps / updates)))
         report["rods"][name] = {"particles": n, "table": table}
         print(f"{name}: {n} particles")
         for row in table:

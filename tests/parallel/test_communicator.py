@@ -67,3 +67,19 @@ def test_a_failed_reduction_names_the_call_and_the_process():
     with pytest.raises(CommunicationFailed, match=r"least over the 4 processes failed at process 1 "
                                                   r"\(MPI: Other MPI error\); another process"):
         communicator.least(1.0)
+
+
+@pytest.mark.parametrize("shape", [(5,), (3, 5), (0,), (3, 0), (2, 2, 0)])
+def test_the_column_calls_pass_columns_through_mpi_in_their_dtype(shape):
+    """`MPICommunicator.gather_columns` and `alltoall_columns` on MPI's own one-process
+    communicator (``COMM_SELF``): the columns come back as sent, in their dtype, also where
+    there are none (a part of a 1-D body asked no rows of another block, which failed to
+    reshape). One process cannot show the order of several processes' columns; the MPI runs of
+    `test_run.py` do."""
+    communicator = MPICommunicator(MPI.COMM_SELF)
+    columns = np.arange(int(np.prod(shape)), dtype=np.uint32).reshape(shape)
+    gathered = communicator.gather_columns(columns)
+    sent, counts = communicator.alltoall_columns(columns, [shape[-1]])
+    for got in (gathered, sent):
+        assert got.dtype == columns.dtype and np.array_equal(got, columns)
+    assert list(counts) == [shape[-1]]

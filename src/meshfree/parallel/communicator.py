@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import abc
 import functools
+import math
 import os
 import time
 
@@ -202,7 +203,7 @@ class MPICommunicator(Communicator):
         self.comm.Allgather(np.array([columns.shape[-1]], dtype=np.int64), counts)
         offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
         out = np.empty((*columns.shape[:-1], int(counts.sum())), dtype=columns.dtype)
-        flat_in, flat_out = columns.reshape(-1, columns.shape[-1]), out.reshape(-1, out.shape[-1])
+        flat_in, flat_out = _by_leading_index(columns), _by_leading_index(out)
         for row in range(flat_in.shape[0]):
             self.comm.Allgatherv(flat_in[row], [flat_out[row], (counts, offsets)])
         return out
@@ -226,7 +227,7 @@ class MPICommunicator(Communicator):
         offsets = np.concatenate([[0], np.cumsum(counts)[:-1]])
         received_offsets = np.concatenate([[0], np.cumsum(received)[:-1]])
         out = np.empty((*columns.shape[:-1], int(received.sum())), dtype=columns.dtype)
-        flat_in, flat_out = columns.reshape(-1, columns.shape[-1]), out.reshape(-1, out.shape[-1])
+        flat_in, flat_out = _by_leading_index(columns), _by_leading_index(out)
         for row in range(flat_in.shape[0]):
             self.comm.Alltoallv([flat_in[row], (counts, offsets)], [flat_out[row], (received, received_offsets)])
         return out, received
@@ -253,6 +254,11 @@ class MPICommunicator(Communicator):
 
     def abort(self, code=1):
         self.comm.Abort(code)
+
+
+def _by_leading_index(columns: np.ndarray) -> np.ndarray:
+    """``columns`` (..., n) as (leading indices, n), also where n or a leading size is 0."""
+    return columns.reshape(math.prod(columns.shape[:-1]), columns.shape[-1])
 
 
 #: Variables that MPI launchers set in the processes they start (PMI_* by MPICH's and Intel

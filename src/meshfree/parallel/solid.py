@@ -186,18 +186,26 @@ def _pairs_of(block: BlockPairs, communicator, whole_count: int, rows: np.ndarra
 def _sent_rows(bounds, first, asked, names, weights, block_of_row, count, communicator) -> tuple:
     """(bounds, names, weights) of a part's rows: this block (``bounds`` from its ``first``,
     its pairs' ``names`` and ``weights``) sends each process the rows it ``asked`` for, and
-    this process's rows are those sent to it, each from the block ``block_of_row`` holds it."""
-    kept = np.concatenate([bounds[particles - first].astype(np.int64) for particles in asked])
-    lengths = kept[:, -1] - kept[:, 0]
-    rows_sent = np.cumsum([0] + [particles.size for particles in asked])
-    counts = [int(lengths[low:high].sum()) for low, high in zip(rows_sent[:-1], rows_sent[1:])]
-    send_names, send_weights = _copied_runs(kept[:, 0], lengths, names, weights)
-    bounds = np.concatenate(communicator.alltoall([kept[low:high] - kept[low:high, :1]
-                                                   for low, high in zip(rows_sent[:-1], rows_sent[1:])]))
+    this process's rows are those sent to it, each from the block ``block_of_row`` holds it;
+    its own block's rows are copied from it, not sent."""
+    rank = communicator.rank
+    kept = [bounds[particles - first].astype(np.int64) for particles in asked]
+    lengths = [rows[:, -1] - rows[:, 0] for rows in kept]
+    counts = [0 if q == rank else int(lengths[q].sum()) for q in range(len(kept))]
+    others = [q for q in range(len(kept)) if q != rank]
+    send_names, send_weights = _copied_runs(
+        np.concatenate([kept[q][:, 0] for q in others] or [np.empty(0, np.int64)]),
+        np.concatenate([lengths[q] for q in others] or [np.empty(0, np.int64)]), names, weights)
+    sent_bounds = communicator.alltoall([rows - rows[:, :1] for rows in kept])
     got_names, _ = communicator.alltoall_columns(send_names, counts)
     got_weights, _ = communicator.alltoall_columns(send_weights, counts)
-    # The rows came one block after another, each block's in this part's order.
-    starts = np.concatenate([[0], np.cumsum(bounds[:, -1])[:-1]])
+    # The rows came one block after another, each block's in this part's order: where each
+    # starts in what was received, or for this block's own, in the block.
+    bounds = np.concatenate(sent_bounds)
+    own = np.repeat(np.arange(len(sent_bounds)) == rank, [rows.shape[0] for rows in sent_bounds])
+    received = np.where(own, 0, bounds[:, -1])
+    starts = np.concatenate([[0], np.cumsum(received)[:-1]])
+    starts[own] = kept[rank][:, 0]
     order = np.argsort(block_of_row, kind="stable")
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
@@ -206,29 +214,40 @@ def _sent_rows(bounds, first, asked, names, weights, block_of_row, count, commun
     offsets = np.concatenate([[0], np.cumsum(here[:, -1])])
     cut[:position.size] = (here + offsets[:-1, None]).astype(np.uint64)
     cut[position.size:] = np.uint64(offsets[-1])
-    return (cut, *_copied_runs(starts[position], here[:, -1], got_names, got_weights))
+    return (cut, *_copied_runs(starts[position], here[:, -1], got_names, got_weights, own[position], names,
+                               weights))
 
 
-def _copied_runs(starts, lengths, names, weights) -> tuple:
+def _copied_runs(starts, lengths, names, weights, from_second=None, second_names=None, second_weights=None):
     """(names, weights) of the runs of pairs ``starts[j]`` to ``starts[j] + lengths[j]``, one
-    after another (a compiled copy: numpy's take of the same pairs took twice as long)."""
+    after another, each of ``names`` and ``weights``, or where ``from_second[j]``, of
+    ``second_names`` and ``second_weights`` (a compiled copy: numpy's take of the same pairs
+    took twice as long)."""
     total = int(lengths.sum())
     out_names, out_weights = np.empty(total, dtype=names.dtype), np.empty((weights.shape[0], total))
+    if from_second is None:
+        from_second, second_names, second_weights = np.zeros(len(starts), dtype=np.bool_), names, weights
     _copy_runs(np.ascontiguousarray(starts, dtype=np.int64), np.ascontiguousarray(lengths, dtype=np.int64),
-               names, weights, out_names, out_weights)
+               np.ascontiguousarray(from_second), names, weights, second_names, second_weights, out_names,
+               out_weights)
     return out_names, out_weights
 
 
 @numba.njit(cache=True)
-def _copy_runs(starts, lengths, names, weights, out_names, out_weights):
+def _copy_runs(starts, lengths, from_second, names, weights, second_names, second_weights, out_names, out_weights):
     slot = 0
     for j in range(starts.size):
+        source = second_names if from_second[j] else names
         for p in range(starts[j], starts[j] + lengths[j]):
-            out_names[slot] = names[p]
+            out_names[slot] = source[p]
             slot += 1
     for r in range(weights.shape[0]):  # (row by row: the weights are laid out pair after pair in each)
         slot = 0
         for j in range(starts.size):
-            for p in range(lengths[j]):
-                out_weights[r, slot + p] = weights[r, starts[j] + p]
+            if from_second[j]:
+                for p in range(lengths[j]):
+                    out_weights[r, slot + p] = second_weights[r, starts[j] + p]
+            else:
+                for p in range(lengths[j]):
+                    out_weights[r, slot + p] = weights[r, starts[j] + p]
             slot += lengths[j]
