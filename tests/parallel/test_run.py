@@ -72,11 +72,13 @@ def test_the_whole_body_s_pairs_are_not_held_during_a_run_and_are_given_back_aft
     `Simulation.run`'s: the test above and the MPI runs compare them)."""
     simulation = cases.build("test7")
     run = DistributedRun(simulation, SingleProcess())
+    names = ("neighbour", "pair_weights", "transpose_owner", "transpose_weights")
+    # (the block copies the whole's arrays: a view would keep them alive when the run drops them)
+    assert not any(np.shares_memory(getattr(run.pairs, name), getattr(simulation.workspace, name)) for name in names)
     held = []
 
     def criterion(body):
-        held.append([getattr(simulation.workspace, name) is not None for name in
-                     ("neighbour", "pair_weights", "transpose_owner", "transpose_weights")])
+        held.append([getattr(simulation.workspace, name) is not None for name in names])
         if len(held) == 200:
             raise RuntimeError("stopped by the test")
         return False
@@ -84,7 +86,7 @@ def test_the_whole_body_s_pairs_are_not_held_during_a_run_and_are_given_back_aft
     with pytest.raises(RuntimeError, match="stopped by the test"):
         run.run(cases.CASES["test7"], progress=False, stop_when=criterion)
     assert len(held) == 200 and not np.any(held) and simulation.workspace.reference_updates
-    for name in ("neighbour", "pair_weights", "transpose_owner", "transpose_weights"):
+    for name in names:
         assert np.array_equal(getattr(simulation.workspace, name), getattr(run.pairs, name)), name
 
 

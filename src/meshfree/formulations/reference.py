@@ -370,8 +370,9 @@ class BlockPairs:
         """The block ``first`` to ``stop`` of a whole structure (an object with the pair fields
         of `reference_pairs`, such as a `meshfree.formulations.variational.SolidWorkspace`)."""
         def block(bounds, *arrays):
+            # (copies, not views: a view would keep the whole array alive after the whole drops it)
             low, high = (int(bounds[first, 0]), int(bounds[stop - 1, -1])) if stop > first else (0, 0)
-            return (bounds[first:stop] - np.uint64(low), *(np.ascontiguousarray(a[..., low:high]) for a in arrays))
+            return (bounds[first:stop] - np.uint64(low), *(np.array(a[..., low:high], order="C") for a in arrays))
 
         rows, neighbour, weights = block(pairs.row_bounds, pairs.neighbour, pairs.pair_weights)
         columns, owner, transposed = block(pairs.transpose_bounds, pairs.transpose_owner, pairs.transpose_weights)
