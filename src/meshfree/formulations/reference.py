@@ -160,7 +160,8 @@ def reference_pairs(position, volume, smoothing_length, geometry, basis, planes,
 
     ``communicator`` (default None: this process alone), the processes that build the
     structure together, each holding the whole cloud (`meshfree.parallel.communicator`, or
-    any object with ``rank``, ``size``, ``allgather``, ``alltoall`` and ``gather_columns``):
+    any object with ``rank``, ``size``, ``allgather``, ``alltoall``, ``alltoall_columns`` and
+    ``gather_columns``):
     each searches, builds the basis and orders the rows of one block of particles
     (`row_block`), and gets the transposed rows of that block from every block's rows
     (`_block_structure`). The pairs then stay in blocks, one a process (``pair_block``, a
