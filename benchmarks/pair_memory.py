@@ -20,11 +20,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-#: The arrays of the pairs (the bounds, one row a particle, are held whole).
-PAIR_ARRAYS = ("neighbour", "pair_weights", "transpose_owner", "transpose_weights")
-
-
 def _megabytes(holder) -> float:
+    from meshfree.formulations.reference import PAIR_ARRAYS
+
     return sum(getattr(holder, name).nbytes for name in PAIR_ARRAYS) / 1e6
 
 

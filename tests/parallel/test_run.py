@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from meshfree.formulations.reference import PAIR_ARRAYS
 from meshfree.parallel import DistributedRun, SingleProcess
 
 from . import cases
@@ -72,7 +73,7 @@ def test_the_whole_body_s_pairs_are_not_held_during_a_run_and_are_given_back_aft
     `Simulation.run`'s: the test above and the MPI runs compare them)."""
     simulation = cases.build("test7")
     run = DistributedRun(simulation, SingleProcess())
-    names = ("neighbour", "pair_weights", "transpose_owner", "transpose_weights")
+    names = PAIR_ARRAYS
     # (the block copies the whole's arrays: a view would keep them alive when the run drops them)
     assert not any(np.shares_memory(getattr(run.pairs, name), getattr(simulation.workspace, name)) for name in names)
     held = []

@@ -38,13 +38,16 @@ from ..boundaries import MirrorPlane
 from ..neighbors import NeighborList, find_neighbors
 
 __all__ = ["MirrorPlane", "PARTS", "MAX_PLANES", "part_count", "part_tables", "reference_pairs",
-           "HOURGLASS_REGULARISATION", "BlockPairs", "row_blocks"]
+           "HOURGLASS_REGULARISATION", "BlockPairs", "PAIR_ARRAYS", "row_blocks"]
 
 #: Pair parts of a row with up to two planes: direct, images across plane 0, across plane 1,
 #: across both.
 PARTS = 4
 #: The most mirror planes a reference takes (one per axis of 3-D space).
 MAX_PLANES = 3
+#: The structure's arrays of one entry per pair (the bounds have one row per particle), which
+#: processes that share the pairs hold in blocks (`BlockPairs`).
+PAIR_ARRAYS = ("neighbour", "pair_weights", "transpose_owner", "transpose_weights")
 
 
 def part_count(planes) -> int:
@@ -308,12 +311,10 @@ def _block_structure(communicator, block, volume, attached, row_bounds, neighbou
     weights = np.empty((dim + 1, neighbour.size))
     _transpose_pairs(row_bounds, neighbour, pair_weights, by_neighbour, owners, weights)
     # ... sent to the process of k's block: one contiguous run of pairs a block, in block order.
-    blocks = row_blocks(n, communicator.size)
-    ends = np.array([int(by_neighbour[end - 1, parts]) if end > start else -1 for start, end in blocks])
-    ends = np.maximum.accumulate(np.maximum(ends, 0))
-    sent = np.diff(np.concatenate([[0], ends]))
-    counts = np.stack(communicator.alltoall(
-        [np.diff(by_neighbour[start:end].astype(np.int64), axis=1) for start, end in blocks]))
+    per_block = [np.diff(by_neighbour[start:end].astype(np.int64), axis=1)
+                 for start, end in row_blocks(n, communicator.size)]
+    sent = [int(block_counts.sum()) for block_counts in per_block]
+    counts = np.stack(communicator.alltoall(per_block))
     received_owners, _ = communicator.alltoall_columns(owners, sent)
     received_weights, _ = communicator.alltoall_columns(weights, sent)
     block_transpose_bounds = np.empty((stop - first, parts + 1), dtype=np.uint64)
@@ -383,8 +384,7 @@ class BlockPairs:
     def joined(self, communicator) -> dict:
         """The whole structure's ``neighbour``, ``pair_weights``, ``transpose_owner`` and
         ``transpose_weights``, from every process's block (collective)."""
-        return {name: communicator.gather_columns(getattr(self, name))
-                for name in ("neighbour", "pair_weights", "transpose_owner", "transpose_weights")}
+        return {name: communicator.gather_columns(getattr(self, name)) for name in PAIR_ARRAYS}
 
 
 @numba.njit(cache=True)

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..basis import NonFiniteField
 from ..boundaries import acts_on_parts
-from ..formulations.reference import BlockPairs, row_block
+from ..formulations.reference import PAIR_ARRAYS, BlockPairs, row_block
 from ..formulations.variational import SolidWorkspace
 from ..integrators import CentralDifference, kinetic_energy
 from ..simulation import (ConfigurationError, SimulationUnstable, _copy_checking_finite, _first_negative,
@@ -232,7 +232,7 @@ class DistributedRun:
 
     def _drop_whole_pairs(self) -> None:
         """The whole body's pair arrays are not held during a run: the blocks hold them."""
-        for name in ("neighbour", "pair_weights", "transpose_owner", "transpose_weights"):
+        for name in PAIR_ARRAYS:
             setattr(self.simulation.workspace, name, None)
 
     def _join_pairs(self) -> None:
